@@ -1,0 +1,48 @@
+"""forcedist: contact force distribution as conic programs.
+
+Public names (DESIGN §11): :func:`load_problem`, :func:`solve`, :func:`solve_many`,
+:class:`Distributor`, :class:`Solution`, the contact and problem classes, and the
+:class:`ForcedistError` hierarchy.  SI units throughout: N, m, N·m, kg, rad.
+"""
+
+from .cones import ConeSpec
+from .contacts import Contact, PointContact, SoftFingerContact, SurfaceContact
+from .distributor import Distributor
+from .errors import (
+    ForcedistError,
+    InputError,
+    ProblemFileError,
+    SolverError,
+    SolverNotAvailableError,
+    UnknownNameError,
+    UnsupportedProblemError,
+)
+from .io import load_problem
+from .problem import Body, DistributionProblem, ObjectiveSpec
+from .solution import Solution
+from .solve import solve, solve_many
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Body",
+    "ConeSpec",
+    "Contact",
+    "DistributionProblem",
+    "Distributor",
+    "ForcedistError",
+    "InputError",
+    "ObjectiveSpec",
+    "PointContact",
+    "ProblemFileError",
+    "SoftFingerContact",
+    "Solution",
+    "SolverError",
+    "SolverNotAvailableError",
+    "SurfaceContact",
+    "UnknownNameError",
+    "UnsupportedProblemError",
+    "load_problem",
+    "solve",
+    "solve_many",
+]

@@ -1,0 +1,65 @@
+"""Solver backends behind one registry.
+
+Each backend lives in its own module and is imported only when asked for, so a missing
+optional package is reported as :class:`~forcedist.errors.SolverNotAvailableError`
+naming what to install, and a bug inside a backend is never mistaken for that.
+A name may carry the inner solver after a colon: ``cvxpy:SCS``, ``qpsolvers:osqp``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from dataclasses import dataclass
+
+from ..errors import SolverNotAvailableError, UnknownNameError
+from .base import Backend, PersistentSolver, RawResult
+
+
+@dataclass(frozen=True)
+class BackendEntry:
+    """Where a backend lives and which importable module it needs."""
+
+    module: str
+    cls: str
+    needs: str
+    install: str
+
+
+REGISTRY: dict[str, BackendEntry] = {
+    "clarabel": BackendEntry("clarabel_backend", "ClarabelBackend", "clarabel", "clarabel"),
+    "cvxpy": BackendEntry("cvxpy_backend", "CvxpyBackend", "cvxpy", "cvxpy"),
+    "qpsolvers": BackendEntry("qpsolvers_backend", "QpsolversBackend", "qpsolvers", "qpsolvers"),
+}
+"""Backend name -> entry.  The default is ``clarabel``."""
+
+DEFAULT = "clarabel"
+
+
+def available_backends() -> list[str]:
+    """Names of the backends whose packages are importable here."""
+    return [name for name, e in REGISTRY.items() if importlib.util.find_spec(e.needs) is not None]
+
+
+def get_backend(name: str | None = None) -> Backend:
+    """The backend for ``name`` (``None``: the default), e.g. ``"cvxpy:SCS"``."""
+    spec = name or DEFAULT
+    base, _, option = spec.partition(":")
+    entry = REGISTRY.get(base)
+    if entry is None:
+        raise UnknownNameError("solver", f"unknown solver {spec!r}", spec, list(REGISTRY))
+    if importlib.util.find_spec(entry.needs) is None:
+        raise SolverNotAvailableError(base, entry.install)
+    module = importlib.import_module(f"{__name__}.{entry.module}")
+    cls = getattr(module, entry.cls)
+    return cls(option or None)
+
+
+__all__ = [
+    "REGISTRY",
+    "Backend",
+    "PersistentSolver",
+    "RawResult",
+    "available_backends",
+    "get_backend",
+]

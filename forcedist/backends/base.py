@@ -1,0 +1,98 @@
+"""What every solver backend implements, and the raw result it returns."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conic import ConicProgram
+
+STATUSES = ("optimal", "infeasible", "unbounded", "solver_error")
+
+
+@dataclass
+class RawResult:
+    """A backend's answer to one :class:`~forcedist.conic.ConicProgram`.
+
+    Attributes
+    ----------
+    status
+        ``optimal``, ``infeasible`` (primal infeasible), ``unbounded`` (dual infeasible)
+        or ``solver_error``.
+    x
+        Primal solution, shape ``(nv,)``, or ``None`` unless ``optimal``.
+    objective
+        ``½ xᵀPx + qᵀx`` at ``x`` (nan when not optimal).
+    solve_time_s
+        Time the backend spent [s].
+    message
+        The solver's own status word.
+    """
+
+    status: str
+    x: np.ndarray | None
+    objective: float
+    solve_time_s: float
+    message: str = ""
+
+
+class Backend(abc.ABC):
+    """One solver route.  Subclasses set ``name`` and ``requires`` (the pip package)."""
+
+    name: str = ""
+    requires: str = ""
+    supports_cones: tuple[str, ...] = ("zero", "nonneg", "soc", "pow3")
+
+    def __init__(self, option: str | None = None) -> None:
+        self.option = option
+
+    @property
+    def label(self) -> str:
+        """Name as reported in a Solution, e.g. ``cvxpy:SCS``."""
+        return self.name if self.option is None else f"{self.name}:{self.option}"
+
+    def accepts(self, program: ConicProgram) -> str | None:
+        """``None`` if this backend can solve ``program``, else the reason it cannot."""
+        bad = sorted({c.kind for c in program.cones} - set(self.supports_cones))
+        if bad:
+            return f"it has {', '.join(bad)} cones; this backend takes {', '.join(self.supports_cones)}"
+        return None
+
+    @abc.abstractmethod
+    def solve(self, program: ConicProgram) -> RawResult:
+        """Solve ``program``; never raises for a solver-side failure (status instead)."""
+
+    def persistent(self, program: ConicProgram) -> PersistentSolver:
+        """A solver object that keeps the program's structure for re-solves."""
+        return RebuildingSolver(self, program)
+
+
+class PersistentSolver:
+    """Re-solves a program whose ``A``, ``b``, ``q`` values change but not its structure."""
+
+    def update(
+        self, A: object | None = None, b: np.ndarray | None = None, q: np.ndarray | None = None
+    ) -> None:
+        raise NotImplementedError
+
+    def solve(self) -> RawResult:
+        raise NotImplementedError
+
+
+class RebuildingSolver(PersistentSolver):
+    """Fallback persistent solver: keeps the program and solves it afresh each time."""
+
+    def __init__(self, backend: Backend, program: ConicProgram) -> None:
+        self.backend = backend
+        self.program = program
+
+    def update(self, A=None, b=None, q=None) -> None:  # type: ignore[no-untyped-def]
+        p = self.program
+        self.program = ConicProgram(
+            p.P, p.q if q is None else q, p.A if A is None else A, p.b if b is None else b, p.cones
+        )
+
+    def solve(self) -> RawResult:
+        return self.backend.solve(self.program)

@@ -1,0 +1,83 @@
+"""qpsolvers with any installed QP solver (``qpsolvers`` or ``qpsolvers:osqp`` ...).
+
+Only programs with zero and non-negative cones (pyramid friction cones, quadratic or
+linear objectives) can be stated as a QP; others are refused with a clear reason.
+A QP solver does not tell infeasibility apart from failure: forcedist reports
+``infeasible`` only when it can then produce and verify a certificate.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import qpsolvers
+import scipy.sparse as sp
+
+from ..conic import ConicProgram
+from ..errors import UnknownNameError, UnsupportedProblemError
+from .base import Backend, RawResult
+
+_PREFERRED = ("clarabel", "osqp", "highs", "proxqp", "piqp", "daqp", "quadprog", "cvxopt")
+_TIGHT = {
+    "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200000, "polish": True},
+    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+}
+
+
+class QpsolversBackend(Backend):
+    """A QP route through qpsolvers; the option names the QP solver."""
+
+    name = "qpsolvers"
+    requires = "qpsolvers"
+    supports_cones = ("zero", "nonneg")
+
+    def __init__(self, option: str | None = None) -> None:
+        super().__init__(option)
+        available = list(qpsolvers.available_solvers)
+        if option is not None and option not in available:
+            raise UnknownNameError("solver", f"QP solver {option!r} is not installed",
+                                   option, [f"qpsolvers:{s}" for s in available])
+        if option is None:
+            ranked = [s for s in _PREFERRED if s in available] or available
+            option = ranked[0]
+        self._qp = option
+
+    @property
+    def label(self) -> str:
+        return f"qpsolvers:{self._qp}"
+
+    def solve(self, program: ConicProgram) -> RawResult:
+        reason = self.accepts(program)
+        if reason is not None:
+            raise UnsupportedProblemError(self.label, reason + " (use --cone pyramid or "
+                                          "another solver)")
+        A_eq, b_eq, G, h = [], [], [], []
+        row = 0
+        for c in program.cones:
+            rows = slice(row, row + c.dim)
+            if c.kind == "zero":
+                A_eq.append(program.A[rows])
+                b_eq.append(program.b[rows])
+            else:
+                G.append(program.A[rows])
+                h.append(program.b[rows])
+            row += c.dim
+        P = program.P
+        full = (P + P.T - sp.diags(P.diagonal())).tocsc()
+        problem = qpsolvers.Problem(
+            full,
+            program.q,
+            sp.vstack(G).tocsc() if G else None,
+            np.concatenate(h) if h else None,
+            sp.vstack(A_eq).tocsc() if A_eq else None,
+            np.concatenate(b_eq) if b_eq else None,
+        )
+        start = time.perf_counter()
+        sol = qpsolvers.solve_problem(problem, solver=self._qp, **_TIGHT.get(self._qp, {}))
+        elapsed = time.perf_counter() - start
+        if not sol.found or sol.x is None:
+            return RawResult("solver_error", None, float("nan"), elapsed, "not found")
+        x = np.asarray(sol.x)
+        val = float(0.5 * x @ (full @ x) + program.q @ x)
+        return RawResult("optimal", x, val, elapsed, "found")

@@ -1,0 +1,135 @@
+"""The performance suite behind ``forcedist bench`` (DESIGN §12).
+
+Every case times forcedist's route and its baselines *in the same process*, and reports
+median and p99 times with ratios against a named baseline, so numbers from machines of
+different speed stay comparable.  Families add cases with :func:`register_case`.
+Nothing here asserts a time: targets are printed beside the measured ratio.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+
+@dataclass
+class BenchRow:
+    """One timed route of one case.
+
+    Attributes
+    ----------
+    case
+        Case name, e.g. ``"min_norm/quadruped"``.
+    method
+        What was timed, e.g. ``"forcedist Distributor.solve"``.
+    median_s, p99_s
+        Median and 99th-percentile wall time of one call [s].
+    calls
+        Number of timed calls.
+    ratio_to
+        Name of the baseline method the ratio refers to (``""``: none).
+    ratio
+        ``median_s / median_s(ratio_to)``.
+    target
+        Text of the target this ratio is judged by, e.g. ``"<= 6x"``.
+    """
+
+    case: str
+    method: str
+    median_s: float
+    p99_s: float
+    calls: int
+    ratio_to: str = ""
+    ratio: float | None = None
+    target: str = ""
+    notes: dict = field(default_factory=dict)
+
+
+def time_calls(fn: Callable[[], object], repeat: int, warmup: int = 3) -> np.ndarray:
+    """Wall times [s] of ``repeat`` calls of ``fn`` after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        fn()
+    out = np.empty(repeat)
+    for i in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - t0
+    return out
+
+
+def row(case: str, method: str, times: np.ndarray, **kw) -> BenchRow:
+    """A :class:`BenchRow` from measured times."""
+    return BenchRow(case, method, float(np.median(times)), float(np.percentile(times, 99)),
+                    len(times), **kw)
+
+
+def with_ratios(rows: list[BenchRow], baseline: str,
+                targets: dict[str, str] | None = None) -> list[BenchRow]:
+    """Fill ``ratio`` of every row against the row whose method is ``baseline``."""
+    base = next(r for r in rows if r.method == baseline)
+    for r in rows:
+        if r is not base:
+            r.ratio_to = baseline
+            r.ratio = r.median_s / base.median_s
+            if targets and r.method in targets:
+                r.target = targets[r.method]
+    return rows
+
+
+CASES: dict[str, Callable[[int], list[BenchRow]]] = {}
+"""Case name -> function(repeat) -> rows.  Families register theirs on import."""
+
+CASE_MODULES = ("forcedist.bench_cases",)
+"""Modules imported by :func:`run_bench` so that their cases register."""
+
+
+def register_case(name: str) -> Callable[[Callable[[int], list[BenchRow]]],
+                                         Callable[[int], list[BenchRow]]]:
+    """Decorator adding a benchmark case."""
+
+    def deco(fn: Callable[[int], list[BenchRow]]) -> Callable[[int], list[BenchRow]]:
+        CASES[name] = fn
+        return fn
+
+    return deco
+
+
+def run_bench(repeat: int = 200, as_json: bool = False, only: list[str] | None = None) -> int:
+    """Run the registered cases and print a table (or JSON lines); returns an exit code."""
+    import importlib
+
+    for mod in CASE_MODULES:
+        importlib.import_module(mod)
+    names = [n for n in CASES if only is None or n in only]
+    unknown = sorted(set(only or ()) - set(CASES))
+    if unknown:
+        from .errors import UnknownNameError
+
+        raise UnknownNameError("--only", f"unknown bench case(s) {unknown}", unknown, list(CASES))
+    rows: list[BenchRow] = []
+    for name in names:
+        rows.extend(CASES[name](repeat))
+        if not as_json:
+            _print_rows([r for r in rows if r.case.split("/")[0] == name.split("/")[0]
+                         and r.case == rows[-1].case])
+    if as_json:
+        print(json.dumps([asdict(r) for r in rows]))
+    return 0
+
+
+def _print_rows(rows: list[BenchRow]) -> None:
+    if not rows:
+        return
+    print(f"\n== {rows[0].case}  ({rows[0].calls} calls each)")
+    print(f"{'method':<44}{'median':>11}{'p99':>11}{'ratio':>9}  vs / target")
+    for r in rows:
+        ratio = "" if r.ratio is None else f"{r.ratio:8.2f}x"
+        vs = f"{r.ratio_to} {r.target}".strip()
+        print(f"{r.method:<44}{r.median_s * 1e3:>9.3f}ms{r.p99_s * 1e3:>9.3f}ms{ratio:>9}  {vs}")

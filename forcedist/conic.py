@@ -1,0 +1,114 @@
+"""The backend-neutral conic program every solver route receives.
+
+Standard form (Clarabel's)::
+
+    minimise    ½ xᵀ P x + qᵀ x
+    subject to  A x + s = b,   s ∈ K = K_1 × … × K_m
+
+with cones ``zero`` (``s = 0``), ``nonneg`` (``s >= 0``), ``soc`` (``s_0 >= ||s_1:||``)
+and ``pow3`` (3-D power cone ``s_0^a s_1^(1-a) >= |s_2|``, parameter ``a``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+CONE_KINDS = ("zero", "nonneg", "soc", "pow3")
+
+
+@dataclass(frozen=True)
+class Cone:
+    """One cone of the product ``K``: ``kind``, dimension ``dim``, power ``alpha`` (pow3)."""
+
+    kind: str
+    dim: int
+    alpha: float = 0.0
+
+
+@dataclass
+class ConicProgram:
+    """A conic program in standard form.
+
+    Attributes
+    ----------
+    P
+        Upper-triangular CSC matrix, shape ``(nv, nv)``.
+    q
+        Shape ``(nv,)``.
+    A
+        CSC matrix, shape ``(m, nv)``.
+    b
+        Shape ``(m,)``.
+    cones
+        The cones in row order; their dimensions sum to ``m``.
+    """
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    cones: list[Cone]
+
+    @property
+    def num_vars(self) -> int:
+        return self.q.shape[0]
+
+    def is_qp(self) -> bool:
+        """True when only zero and non-negative cones occur (a QP or LP)."""
+        return all(c.kind in ("zero", "nonneg") for c in self.cones)
+
+
+@dataclass
+class ProgramBuilder:
+    """Collects constraint blocks and assembles a :class:`ConicProgram` in cone order.
+
+    Rows are reordered so that all ``zero`` rows come first, then ``nonneg``, then each
+    ``soc`` and ``pow3`` block in the order added (solvers expect grouped cones).
+    """
+
+    num_vars: int
+    _blocks: list[tuple[Cone, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+    def add(self, kind: str, A: np.ndarray, b: np.ndarray, alpha: float = 0.0) -> None:
+        """Add rows ``A x + s = b`` with ``s`` in one cone of ``kind``.
+
+        ``A`` has shape ``(r, num_vars)``.  For ``zero`` and ``nonneg`` the rows may be
+        merged with others of the same kind; ``soc`` and ``pow3`` form one cone each.
+        """
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        b = np.atleast_1d(np.asarray(b, dtype=float))
+        if A.shape != (b.shape[0], self.num_vars):
+            raise ValueError(f"block shape {A.shape} does not match b {b.shape} / {self.num_vars}")
+        if A.shape[0] == 0:
+            return
+        self._blocks.append((Cone(kind, A.shape[0], alpha), A, b))
+
+    def add_in_cone(self, kind: str, D: np.ndarray, d: np.ndarray | None = None) -> None:
+        """Add the constraint ``D x + d ∈ K`` (so ``A = -D``, ``b = d``)."""
+        D = np.atleast_2d(D)
+        self.add(kind, -D, np.zeros(D.shape[0]) if d is None else d)
+
+    def build(self, P: np.ndarray | sp.spmatrix | None, q: np.ndarray) -> ConicProgram:
+        """Assemble the program with objective ``½ xᵀPx + qᵀx``."""
+        order = {"zero": 0, "nonneg": 1, "soc": 2, "pow3": 2}
+        blocks = sorted(enumerate(self._blocks), key=lambda t: (order[t[1][0].kind], t[0]))
+        cones: list[Cone] = []
+        for _, (cone, _, _) in blocks:
+            if cones and cone.kind in ("zero", "nonneg") and cones[-1].kind == cone.kind:
+                cones[-1] = Cone(cone.kind, cones[-1].dim + cone.dim)
+            else:
+                cones.append(cone)
+        if blocks:
+            A = np.vstack([blk[1] for _, blk in blocks])
+            b = np.concatenate([blk[2] for _, blk in blocks])
+        else:
+            A = np.zeros((0, self.num_vars))
+            b = np.zeros(0)
+        if P is None:
+            P_csc = sp.csc_matrix((self.num_vars, self.num_vars))
+        else:
+            P_csc = sp.triu(sp.csc_matrix(P), format="csc")
+        return ConicProgram(P_csc, np.asarray(q, dtype=float), sp.csc_matrix(A), b, cones)

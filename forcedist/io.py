@@ -1,0 +1,246 @@
+"""Problem files (TOML, DESIGN §10): reading, validating and writing.
+
+Files are data only (``tomllib``; never code, never pickle).  The top-level ``kind``
+selects the family loader.  Unknown keys are errors naming the key; every fault is a
+:class:`~forcedist.errors.ProblemFileError` naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from .cones import ConeSpec
+from .contacts import CONTACT_TYPES, Contact
+from .errors import InputError, ProblemFileError
+from .problem import Body, DistributionProblem, ObjectiveSpec
+
+KIND_LOADERS: dict[str, str] = {
+    "distribution": "forcedist.io:distribution_from_table",
+    "fixture": "forcedist.fixture:fixture_from_table",
+    "rolling": "forcedist.rolling:rolling_from_table",
+}
+"""``kind`` -> ``module:function(table, base_dir) -> problem``."""
+
+KIND_DUMPERS: dict[str, str] = {
+    "distribution": "forcedist.io:distribution_to_table",
+    "fixture": "forcedist.fixture:fixture_to_table",
+    "rolling": "forcedist.rolling:rolling_to_table",
+}
+"""``kind`` -> ``module:function(problem) -> table``."""
+
+ROBOT_HOOK = "forcedist.robot:stance_from_table"
+"""Called for a distribution file with a ``[robot]`` table (DESIGN §7)."""
+
+
+def _resolve(target: str) -> Any:
+    module, _, func = target.partition(":")
+    return getattr(importlib.import_module(module), func)
+
+
+def load_problem(path: str | Path) -> Any:
+    """Read a problem file of any kind.
+
+    Raises
+    ------
+    ProblemFileError
+        The file is missing, not TOML, or does not describe a valid problem; the
+        message names the file and the field.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except OSError as err:
+        raise ProblemFileError(str(path), "file", f"cannot read: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise ProblemFileError(str(path), "file", "is not UTF-8 text") from None
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ProblemFileError(str(path), "file", f"is not valid TOML: {err}") from None
+    return problem_from_table(table, path.parent, str(path))
+
+
+def problem_from_table(table: Mapping[str, Any], base_dir: Path, source: str = "<table>") -> Any:
+    """Build a problem from a parsed TOML table (``base_dir``: for relative paths)."""
+    kind = table.get("kind")
+    if kind is None:
+        raise ProblemFileError(source, "kind", "is missing", options=list(KIND_LOADERS))
+    if kind not in KIND_LOADERS:
+        raise ProblemFileError(source, "kind", f"unknown kind {kind!r}", kind, list(KIND_LOADERS))
+    try:
+        return _resolve(KIND_LOADERS[kind])(table, Path(base_dir))
+    except ProblemFileError:
+        raise
+    except InputError as err:
+        raise ProblemFileError.wrap(source, err) from None
+
+
+def dump_problem(problem: Any) -> str:
+    """A problem as TOML text; :func:`load_problem` reads it back to an equal problem."""
+    table = _resolve(KIND_DUMPERS[problem.kind])(problem)
+    return tomli_w.dumps(_plain(table))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def check_keys(table: Mapping[str, Any], allowed: set[str] | frozenset[str], where: str) -> None:
+    """Raise for the first key of ``table`` not in ``allowed``."""
+    if not isinstance(table, Mapping):
+        raise InputError(where, "must be a table", table)
+    for key in table:
+        if key not in allowed:
+            name = f"{where}.{key}" if where else key
+            raise InputError(name, "unknown key", key, sorted(allowed))
+
+
+def require(table: Mapping[str, Any], key: str, where: str) -> Any:
+    """``table[key]``, or an error naming the missing field."""
+    if key not in table:
+        raise InputError(f"{where}.{key}" if where else key, "is required")
+    return table[key]
+
+
+# ----- distribution ---------------------------------------------------------------------
+TOP_KEYS = frozenset({"kind", "name", "description", "body", "contacts", "objective", "cone",
+                      "robot"})
+BODY_KEYS = frozenset({"mass", "com", "gravity", "wrench", "point"})
+CONTACT_KEYS = frozenset({"name", "type", "position", "normal", "mu", "priority", "weight",
+                          "fn_min", "fn_max", "tangent", "torsion", "vertices", "frame"})
+CONE_KEYS = frozenset({"type", "facets", "approximation"})
+PER_TYPE = {"point": set(), "soft_finger": {"torsion"}, "surface": {"vertices"}}
+
+
+def contact_from_table(t: Mapping[str, Any], where: str) -> Contact:
+    """One ``[[contacts]]`` entry."""
+    check_keys(t, CONTACT_KEYS - {"frame"}, where)
+    kind = t.get("type", "point")
+    if kind not in CONTACT_TYPES:
+        raise InputError(f"{where}.type", f"unknown contact type {kind!r}", kind,
+                         list(CONTACT_TYPES))
+    for key in {"torsion", "vertices"} - PER_TYPE[kind]:
+        if key in t:
+            raise InputError(f"{where}.{key}", f"not allowed for a {kind} contact", t[key])
+    kwargs = {k: val for k, val in t.items() if k != "type"}
+    kwargs.setdefault("name", where)
+    for key in ("normal", "mu"):
+        require(t, key, where)
+    if kind == "surface":
+        require(t, "vertices", where)
+        if "position" in t:
+            raise InputError(f"{where}.position", "a surface's position is its centroid; omit it")
+    else:
+        require(t, "position", where)
+        if kind == "soft_finger":
+            require(t, "torsion", where)
+    try:
+        return CONTACT_TYPES[kind](**kwargs)
+    except InputError as err:
+        key = err.field.rsplit(".", 1)[-1]
+        raise InputError(f"{where}.{key}", err.message, err.value, err.options) from None
+
+
+def body_from_table(t: Mapping[str, Any]) -> Body:
+    check_keys(t, BODY_KEYS, "body")
+    return Body(**dict(t))
+
+
+def cone_from_table(t: Mapping[str, Any]) -> ConeSpec:
+    check_keys(t, CONE_KEYS, "cone")
+    return ConeSpec(**dict(t))
+
+
+def objective_from_table(t: Mapping[str, Any] | None) -> ObjectiveSpec:
+    from .objectives import get_objective
+
+    if t is None:
+        return ObjectiveSpec()
+    if not isinstance(t, Mapping):
+        raise InputError("objective", "must be a table", t)
+    name = t.get("name", "min_norm")
+    spec = ObjectiveSpec(name, {k: val for k, val in t.items() if k != "name"})
+    get_objective(spec.name).parse_options(spec.options)
+    return spec
+
+
+def distribution_from_table(table: Mapping[str, Any], base_dir: Path) -> DistributionProblem:
+    """A :class:`DistributionProblem` from a ``kind = "distribution"`` table."""
+    check_keys(table, TOP_KEYS, "")
+    raw_contacts = require(table, "contacts", "")
+    if not isinstance(raw_contacts, list) or not raw_contacts:
+        raise InputError("contacts", "must be a non-empty list of [[contacts]] tables")
+    robot = None
+    if "robot" in table:
+        contacts, body, robot = _resolve(ROBOT_HOOK)(table, base_dir)
+    else:
+        contacts = [contact_from_table(t, f"contacts[{i}]") for i, t in enumerate(raw_contacts)]
+        body = body_from_table(table.get("body", {}))
+    return DistributionProblem(
+        tuple(contacts),
+        body,
+        objective_from_table(table.get("objective")),
+        cone_from_table(table.get("cone", {})),
+        name=str(table.get("name", "")),
+        description=str(table.get("description", "")),
+        robot=robot,
+    )
+
+
+def contact_to_table(c: Contact) -> dict[str, Any]:
+    t: dict[str, Any] = {"name": c.name, "type": c.type}
+    if c.type == "surface":
+        t["vertices"] = c.vertices  # type: ignore[attr-defined]
+    else:
+        t["position"] = c.position
+    t["normal"] = c.normal
+    t["mu"] = c.mu
+    for key, default in (("priority", 1.0), ("weight", 1.0), ("fn_min", 0.0)):
+        if getattr(c, key) != default:
+            t[key] = getattr(c, key)
+    if math.isfinite(c.fn_max):
+        t["fn_max"] = c.fn_max
+    if c.tangent is not None:
+        t["tangent"] = c.tangent
+    if c.type == "soft_finger":
+        t["torsion"] = c.torsion  # type: ignore[attr-defined]
+    return t
+
+
+def distribution_to_table(p: DistributionProblem) -> dict[str, Any]:
+    """The TOML table of a distribution problem (a robot stance is written resolved)."""
+    b = p.body
+    body: dict[str, Any] = {"mass": b.mass, "com": b.com, "gravity": b.gravity}
+    if np.any(b.wrench != 0):
+        body["wrench"] = b.wrench
+    if b.point is not None:
+        body["point"] = b.point
+    table: dict[str, Any] = {"kind": "distribution"}
+    if p.name:
+        table["name"] = p.name
+    if p.description:
+        table["description"] = p.description
+    table["body"] = body
+    table["objective"] = {"name": p.objective.name, **dict(p.objective.options)}
+    table["cone"] = {"type": p.cone.type, "facets": p.cone.facets,
+                     "approximation": p.cone.approximation}
+    table["contacts"] = [contact_to_table(c) for c in p.contacts]
+    return table

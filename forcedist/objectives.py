@@ -1,0 +1,302 @@
+"""What a distribution problem optimises (DESIGN §4), behind one registry.
+
+Every objective is subject to ``G x = -w``, each atom in its friction cone and the
+bounds ``fn_min <= fn <= fn_max``.  An objective either states one conic program
+(:meth:`Objective.build`; the Distributor can then keep it for re-solves) or runs a
+sequence of them (:meth:`Objective.run`, e.g. ``min_friction``'s bisection, §5's
+``max_margin``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _validate as v
+from .backends import Backend, RawResult
+from .cones import cone_rows
+from .conic import ConicProgram, ProgramBuilder
+from .errors import InputError
+from .layout import Layout
+
+
+@dataclass
+class Outcome:
+    """What an objective returns to :func:`forcedist.solve`.
+
+    Attributes
+    ----------
+    status
+        ``optimal``, ``infeasible``, ``unbounded`` or ``solver_error``.
+    x
+        Local coordinates of every atom (length ``layout.nx``) when optimal.
+    mu
+        Per-contact friction coefficients of the cones the status refers to
+        (``None``: the contacts' own).  Used for the infeasibility certificate.
+    solve_time_s
+        Total backend time [s].
+    solves
+        Number of conic solves.
+    values
+        Objective-specific results: ``mu_required``, ``margin_level``, ``history`` ...
+    """
+
+    status: str
+    x: np.ndarray | None
+    solve_time_s: float = 0.0
+    solves: int = 0
+    mu: np.ndarray | None = None
+    values: dict[str, Any] = field(default_factory=dict)
+    message: str = ""
+
+
+class Objective:
+    """Base class.  Subclasses set ``name``, ``options`` and override ``build`` or ``run``."""
+
+    name: str = ""
+    options: Mapping[str, Callable[[str, Any], Any]] = {}
+    """Allowed option names -> validator ``(field, value) -> value``."""
+
+    def parse_options(self, raw: Mapping[str, Any]) -> dict[str, Any]:
+        """Validate options; unknown names are errors naming ``objective.<key>``."""
+        out = {}
+        for key, value in raw.items():
+            if key not in self.options:
+                raise InputError(f"objective.{key}", f"unknown option for {self.name!r}",
+                                 value, sorted(self.options))
+            out[key] = self.options[key](f"objective.{key}", value)
+        return out
+
+    def single_program(self) -> bool:
+        """True when the objective is one conic program (see :meth:`build`)."""
+        return type(self).build is not Objective.build
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        """The conic program; its first ``layout.nx`` variables are ``x``."""
+        raise NotImplementedError
+
+    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
+        """Solve the objective; the default solves :meth:`build` once."""
+        raw = backend.solve(self.build(layout, options))
+        return outcome_from(raw, layout)
+
+
+def outcome_from(raw: RawResult, layout: Layout, mu: np.ndarray | None = None) -> Outcome:
+    """Wrap one backend result."""
+    x = None if raw.x is None else raw.x[: layout.nx]
+    return Outcome(raw.status, x, raw.solve_time_s, 1, mu, message=raw.message)
+
+
+_REGISTRY: dict[str, Objective] = {}
+
+
+def register(obj: Objective) -> Objective:
+    """Add an objective to the registry (families and plug-ins call this)."""
+    _REGISTRY[obj.name] = obj
+    return obj
+
+
+def objective_names() -> list[str]:
+    """Names of every registered objective."""
+    return sorted(_REGISTRY)
+
+
+def get_objective(name: str) -> Objective:
+    """The registered objective called ``name``."""
+    v.choice("objective.name", name, _REGISTRY)
+    return _REGISTRY[name]
+
+
+# ---------------------------------------------------------------------------------------
+class Feasible(Objective):
+    """Any admissible distribution (``P = 0``), or an infeasibility certificate."""
+
+    name = "feasible"
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        b = ProgramBuilder(layout.nx)
+        layout.add_admissible(b)
+        return b.build(None, np.zeros(layout.nx))
+
+
+class MinNorm(Objective):
+    """Minimise ``Σ weight_i ||f_i||²`` [N²] (unique; surfaces: over vertex forces)."""
+
+    name = "min_norm"
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        b = ProgramBuilder(layout.nx)
+        layout.add_admissible(b)
+        return b.build(np.diag(2.0 * layout.weight_diagonal()), np.zeros(layout.nx))
+
+
+def _reference(field_name: str, value: Any) -> np.ndarray:
+    return v.matrix(field_name, value, None, 3)
+
+
+class Track(Objective):
+    """Minimise ``Σ weight_i ||f_i - f_ref,i||²``: stay near a previous solution.
+
+    Option ``reference``: the reference forces [N], shape ``(n, 3)``, world; a surface's
+    reference is its total force, shared evenly by its vertices.
+    """
+
+    name = "track"
+    options = {"reference": _reference}
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        ref = options.get("reference")
+        if ref is None:
+            raise InputError("objective.reference", "track needs reference forces (n, 3) [N]")
+        if ref.shape != (layout.n, 3):
+            raise InputError("objective.reference",
+                             f"must have shape ({layout.n}, 3), got {ref.shape}", ref)
+        W = layout.weight_diagonal()
+        x_ref = layout.world_to_local(ref)
+        b = ProgramBuilder(layout.nx)
+        layout.add_admissible(b)
+        return b.build(np.diag(2.0 * W), -2.0 * W * x_ref)
+
+
+class MinPeak(Objective):
+    """Minimise ``max_i ||f_i||`` [N] (surfaces: the total force)."""
+
+    name = "min_peak"
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        nv = layout.nx + 1
+        b = ProgramBuilder(nv)
+        layout.add_admissible(b)
+        for i in range(layout.n):
+            D = np.zeros((4, nv))
+            D[0, -1] = 1.0
+            D[1:, : layout.nx] = layout.force_map[i]
+            b.add_in_cone("soc", D)
+        q = np.zeros(nv)
+        q[-1] = 1.0
+        return b.build(None, q)
+
+
+class MaxForceMargin(Objective):
+    """Maximise ``min_i d_i``, ``d_i = fn sin(alpha) - ||f_t|| cos(alpha)`` [N].
+
+    ``d_i`` is the distance from the force to its cone's boundary (for a pyramid: to the
+    nearest facet plane); every atom of a surface counts.  Without ``fn_max`` the
+    internal forces can make it grow without limit: status ``unbounded``.
+    """
+
+    name = "max_force_margin"
+
+    def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        nv = layout.nx + 1
+        b = ProgramBuilder(nv)
+        layout.add_admissible(b)
+        for k, a in enumerate(layout.atoms):
+            o = layout.offsets[k]
+            alpha = math.atan(a.mu)
+            if layout.cone.type == "pyramid" and a.mu > 0:
+                rows = cone_rows(a.mu, None, layout.cone)[0].D
+                rows = rows / np.linalg.norm(rows, axis=1, keepdims=True)
+                D = np.zeros((rows.shape[0], nv))
+                D[:, o : o + 3] = rows
+                D[:, -1] = -1.0
+                b.add_in_cone("nonneg", D)
+                continue
+            D = np.zeros((3, nv))
+            D[0, o + 2] = math.sin(alpha)
+            D[0, -1] = -1.0
+            D[1, o] = math.cos(alpha)
+            D[2, o + 1] = math.cos(alpha)
+            b.add_in_cone("soc", D)
+        q = np.zeros(nv)
+        q[-1] = -1.0
+        return b.build(None, q)
+
+
+class MinFriction(Objective):
+    """The least common friction coefficient that admits a distribution (``mu_i`` ignored).
+
+    Quasi-convex, solved by bisection on ``mu`` over conic feasibility problems; each
+    feasible answer's own largest friction ratio tightens the upper end.  Option
+    ``tol`` (default 1e-10) is the relative bracket width.  The forces returned are the
+    least-norm distribution at ``mu_required``.
+    """
+
+    name = "min_friction"
+    options = {"tol": lambda f, x: v.number(f, x, minimum=0.0, strict=True)}
+
+    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
+        tol = options.get("tol", 1e-10)
+        n = layout.n
+        total = Outcome("optimal", None)
+
+        def attempt(mu: float, quadratic: bool = False) -> RawResult:
+            b = ProgramBuilder(layout.nx)
+            layout.add_admissible(b, mu=np.full(n, mu))
+            P = np.diag(2.0 * layout.weight_diagonal()) if quadratic else None
+            raw = backend.solve(b.build(P, np.zeros(layout.nx)))
+            total.solve_time_s += raw.solve_time_s
+            total.solves += 1
+            return raw
+
+        raw = attempt(math.inf, quadratic=True)
+        if raw.status != "optimal":
+            total.status = raw.status
+            total.mu = np.full(n, math.inf)
+            total.message = raw.message
+            return total
+        # an upper end that is certainly feasible: slightly above the ratio of a solution
+        hi = _friction_ratio(layout, raw.x) * (1.0 + 1e-9) + 1e-12
+        best = raw.x
+        lo = 0.0
+        raw0 = attempt(0.0)
+        if raw0.status == "optimal":
+            hi, best = 0.0, raw0.x
+        else:
+            check = attempt(hi)
+            if check.status == "optimal":
+                best = check.x
+            else:  # the half-space solution was inaccurate; grow until feasible
+                while check.status != "optimal" and hi < 1e12:
+                    hi *= 2.0
+                    check = attempt(hi)
+                best = check.x
+        while hi - lo > tol * max(1.0, hi):
+            mid = 0.5 * (lo + hi)
+            r = attempt(mid)
+            if r.status == "optimal":
+                hi, best = mid, r.x
+            elif r.status == "infeasible":
+                lo = mid
+            else:
+                total.status = "solver_error"
+                total.message = f"bisection at mu={mid}: {r.message}"
+                return total
+        final = attempt(hi, quadratic=True)
+        x = final.x if final.status == "optimal" else best
+        total.x = x[: layout.nx]
+        total.values["mu_required"] = hi
+        return total
+
+
+def _friction_ratio(layout: Layout, x: np.ndarray) -> float:
+    """Largest friction ratio ``||f_t|| / fn`` over atoms (soft fingers: their ellipse)."""
+    worst = 0.0
+    for k, a in enumerate(layout.atoms):
+        loc = layout.local(k, x)
+        ft = math.hypot(loc[0], loc[1])
+        fn = loc[2]
+        if a.torsion is not None:
+            fn = math.sqrt(max(fn**2 - (loc[3] / a.torsion) ** 2, 0.0))
+        if ft <= 1e-12 * max(1.0, abs(loc[2])):
+            continue
+        worst = max(worst, ft / fn if fn > 0 else math.inf)
+    return worst
+
+
+for _obj in (Feasible(), MinNorm(), Track(), MinPeak(), MaxForceMargin(), MinFriction()):
+    register(_obj)

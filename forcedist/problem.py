@@ -1,0 +1,183 @@
+"""A distribution problem: contacts + applied wrench + objective + cone (DESIGN §4).
+
+The applied wrench ``w = [F, tau]`` acts on the body with ``tau`` about the reference
+point ``o``.  Gravity contributes ``F = m g`` at the centre of mass ``c``; an optional
+extra wrench is given about ``o``.  Contact forces balance it: ``G f = -w``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any, ClassVar
+
+import numpy as np
+
+from . import _validate as v
+from .cones import ConeSpec
+from .contacts import Atom, Contact
+from .errors import InputError
+from .wrench import gravity_wrench
+
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+
+
+@dataclass(frozen=True)
+class Body:
+    """The loaded body.
+
+    Parameters
+    ----------
+    mass
+        Mass ``m`` [kg], ``>= 0``.
+    com
+        Centre of mass ``c`` [m], shape ``(3,)``.
+    gravity
+        Gravity acceleration [m/s²], shape ``(3,)``.
+    wrench
+        Extra applied wrench ``[F, tau]`` [N, N·m] about ``point``, shape ``(6,)``.
+    point
+        Reference point ``o`` [m] for ``wrench``, the grasp map and certificates;
+        defaults to the centre of mass.
+    """
+
+    mass: float = 0.0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gravity: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_GRAVITY))
+    wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    point: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "mass", v.number("body.mass", self.mass, minimum=0.0))
+        set_(self, "com", v.vector("body.com", self.com))
+        set_(self, "gravity", v.vector("body.gravity", self.gravity))
+        set_(self, "wrench", v.vector("body.wrench", self.wrench, 6))
+        if self.point is not None:
+            set_(self, "point", v.vector("body.point", self.point))
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """``o`` [m]: ``point`` if given, else the centre of mass."""
+        return self.com if self.point is None else self.point
+
+    def applied_wrench(self) -> np.ndarray:
+        """Total applied wrench ``w`` about ``o`` [N, N·m], shape ``(6,)``."""
+        o = self.reference_point
+        return gravity_wrench(self.mass, self.com, self.gravity, o) + self.wrench
+
+
+@dataclass(frozen=True)
+class ObjectiveSpec:
+    """An objective by name with its options (see :mod:`forcedist.objectives`)."""
+
+    name: str = "min_norm"
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from .objectives import objective_names
+
+        v.choice("objective.name", self.name, objective_names())
+        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+
+
+@dataclass(frozen=True)
+class DistributionProblem:
+    """Contacts, body load, objective and cone of one force distribution problem.
+
+    Parameters
+    ----------
+    contacts
+        The contacts, in order (names unique).
+    body
+        Mass, centre of mass, gravity and extra wrench.
+    objective
+        What to optimise (default ``min_norm``).
+    cone
+        Exact or pyramid friction cones (default exact).
+    name, description
+        Free text.
+    robot
+        Robot stance data when the body comes from a Pinocchio model (DESIGN §7).
+    """
+
+    kind: ClassVar[str] = "distribution"
+
+    contacts: tuple[Contact, ...]
+    body: Body = field(default_factory=Body)
+    objective: ObjectiveSpec = field(default_factory=ObjectiveSpec)
+    cone: ConeSpec = field(default_factory=ConeSpec)
+    name: str = ""
+    description: str = ""
+    robot: Any = None
+
+    def __post_init__(self) -> None:
+        contacts = tuple(self.contacts)
+        if not contacts:
+            raise InputError("contacts", "at least one contact is needed", self.contacts)
+        for i, c in enumerate(contacts):
+            if not isinstance(c, Contact):
+                raise InputError(f"contacts[{i}]", "must be a Contact", c)
+        names = [c.name for c in contacts]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise InputError("contacts", f"duplicate contact names {sorted(dup)}", names)
+        object.__setattr__(self, "contacts", contacts)
+        if isinstance(self.objective, str):
+            object.__setattr__(self, "objective", ObjectiveSpec(self.objective))
+
+    @property
+    def names(self) -> list[str]:
+        """Contact names in order."""
+        return [c.name for c in self.contacts]
+
+    @property
+    def reference_point(self) -> np.ndarray:
+        """``o`` [m] that the wrench, ``G`` and certificates refer to."""
+        return self.body.reference_point
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """Applied wrench ``w`` about ``o`` [N, N·m], shape ``(6,)``."""
+        return self.body.applied_wrench()
+
+    def atoms(self) -> list[Atom]:
+        """All atoms of all contacts, in contact order."""
+        return [a for c in self.contacts for a in c.atoms()]
+
+    def replace(self, **changes: Any) -> DistributionProblem:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def with_objective(
+        self, objective: str | ObjectiveSpec | None, **options: Any
+    ) -> DistributionProblem:
+        """A copy with another objective; options given here update the file's options."""
+        if objective is None and not options:
+            return self
+        if isinstance(objective, ObjectiveSpec):
+            return self.replace(objective=objective)
+        name = objective or self.objective.name
+        base = dict(self.objective.options) if name == self.objective.name else {}
+        base.update(options)
+        return self.replace(objective=ObjectiveSpec(name, base))
+
+    def with_cone(self, cone: str | ConeSpec | None) -> DistributionProblem:
+        """A copy with another cone (a name keeps the file's facets and approximation)."""
+        if cone is None:
+            return self
+        if isinstance(cone, str):
+            cone = ConeSpec(cone, self.cone.facets, self.cone.approximation)
+        return self.replace(cone=cone)
+
+    def to_toml(self) -> str:
+        """The problem as a TOML problem file (DESIGN §10); ``load_problem`` reads it back."""
+        from .io import dump_problem
+
+        return dump_problem(self)
+
+
+def contacts_from(contacts: Sequence[Contact]) -> tuple[Contact, ...]:
+    """Validate and freeze a contact sequence."""
+    return DistributionProblem(tuple(contacts)).contacts

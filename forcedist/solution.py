@@ -1,0 +1,177 @@
+"""One Solution type for every problem family (DESIGN §10, §11)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .certificate import Certificate
+
+STATUSES = ("optimal", "infeasible", "unbounded", "solver_error")
+
+
+@dataclass(frozen=True)
+class ContactMetrics:
+    """Slip measures of contact forces.
+
+    Attributes
+    ----------
+    normal
+        ``fn = f·n`` [N], shape ``(n,)``.
+    tangential
+        ``||f_t||`` [N], shape ``(n,)`` (soft fingers: ``sqrt(||f_t||² + (mu m/gamma)²)``).
+    margins
+        ``alpha - atan2(||f_t||, fn)`` [rad], shape ``(n,)``.
+    utilization
+        ``||f_t|| / (mu fn)``, shape ``(n,)`` (inf where ``fn = 0`` and ``f_t != 0``).
+    """
+
+    normal: np.ndarray
+    tangential: np.ndarray
+    margins: np.ndarray
+    utilization: np.ndarray
+
+
+def contact_metrics(contacts, forces: np.ndarray, moments: np.ndarray) -> ContactMetrics:
+    """Margins and utilisation of aggregate contact forces ``(n, 3)`` [N]."""
+    n = len(contacts)
+    fn = np.zeros(n)
+    ft = np.zeros(n)
+    for i, c in enumerate(contacts):
+        f = forces[i]
+        fn[i] = float(f @ c.normal)
+        tang = float(np.linalg.norm(f - fn[i] * c.normal))
+        gamma = getattr(c, "torsion", None)
+        if gamma is not None:
+            m = float(moments[i] @ c.normal)
+            tang = math.hypot(tang, c.mu * m / gamma)
+        ft[i] = tang
+    alpha = np.array([c.alpha for c in contacts])
+    margins = alpha - np.arctan2(ft, fn)
+    mu = np.array([c.mu for c in contacts])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        util = np.where(ft <= 1e-12 * np.maximum(1.0, np.abs(fn)), 0.0, ft / (mu * fn))
+    util = np.where((fn <= 0) & (ft > 1e-12), math.inf, util)
+    return ContactMetrics(fn, ft, margins, util)
+
+
+def _json(value: Any) -> Any:
+    """JSON-safe: arrays to lists, non-finite floats to None."""
+    if isinstance(value, np.ndarray):
+        return _json(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [_json(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _json(v) for k, v in value.items()}
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+@dataclass
+class Solution:
+    """The answer to any forcedist problem.
+
+    Attributes
+    ----------
+    kind
+        ``distribution``, ``fixture`` or ``rolling``.
+    status
+        ``optimal``, ``infeasible``, ``unbounded`` or ``solver_error``.
+    objective
+        Name of the objective solved.
+    contacts
+        Contact names, problem order.
+    forces
+        Contact forces [N], world, shape ``(n, 3)`` (surfaces: their total); NaN unless
+        a distribution was found.
+    moments
+        Contact moments about each contact's position [N·m], shape ``(n, 3)``.
+    margins
+        Margin against slip ``alpha_i - theta_i`` [rad], shape ``(n,)``.
+    utilization
+        ``||f_t|| / (mu fn)``, shape ``(n,)``.
+    margin_level
+        Hong–Cipra opening level ``s*`` [rad] (max_margin) or ``None``.
+    mu_required
+        Least common friction coefficient (min_friction) or ``None``.
+    residual
+        ``||G f + w||`` of the returned forces, or ``None``.
+    certificate
+        Infeasibility certificate (status ``infeasible`` only).
+    reference_point
+        ``o`` [m] that ``w``, ``G`` and ``certificate.y`` refer to, shape ``(3,)``.
+    solver
+        Backend label, e.g. ``clarabel`` or ``cvxpy:SCS``.
+    solve_time_s
+        Backend time [s] summed over all conic solves.
+    cone
+        The friction cone used, in words.
+    extra
+        Family-specific results, written into the JSON as top-level keys.
+    info
+        Diagnostics not part of the JSON contract (e.g. ``history``, ``solves``).
+    """
+
+    kind: str
+    status: str
+    objective: str
+    contacts: list[str]
+    forces: np.ndarray
+    moments: np.ndarray
+    margins: np.ndarray
+    utilization: np.ndarray
+    reference_point: np.ndarray
+    solver: str
+    solve_time_s: float
+    margin_level: float | None = None
+    mu_required: float | None = None
+    residual: float | None = None
+    certificate: Certificate | None = None
+    cone: str = ""
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when the status is ``optimal``."""
+        return self.status == "optimal"
+
+    @property
+    def normal_forces(self) -> np.ndarray:
+        """``fn`` per contact [N], shape ``(n,)``."""
+        return self.info["metrics"].normal if "metrics" in self.info else np.full(
+            len(self.contacts), np.nan)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of DESIGN §10."""
+        out: dict[str, Any] = {
+            "kind": self.kind,
+            "status": self.status,
+            "objective": self.objective,
+            "contacts": list(self.contacts),
+            "forces": self.forces,
+            "margins": self.margins,
+            "utilization": self.utilization,
+            "margin_level": self.margin_level,
+            "mu_required": self.mu_required,
+            "residual": self.residual,
+            "certificate": None if self.certificate is None else self.certificate.to_dict(),
+            "reference_point": self.reference_point,
+            "solver": self.solver,
+            "solve_time_s": self.solve_time_s,
+            "cone": self.cone,
+        }
+        if self.message:
+            out["message"] = self.message
+        out.update(self.extra)
+        return _json(out)
