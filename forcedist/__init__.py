@@ -18,7 +18,7 @@ from .errors import (
     UnsupportedProblemError,
 )
 from .io import load_problem
-from .problem import Body, DistributionProblem, ObjectiveSpec
+from .problem import Body, DistributionProblem, LinearForceConstraint, ObjectiveSpec
 from .solution import Solution
 from .solve import solve, solve_many
 
@@ -32,6 +32,7 @@ __all__ = [
     "Distributor",
     "ForcedistError",
     "InputError",
+    "LinearForceConstraint",
     "ObjectiveSpec",
     "PointContact",
     "ProblemFileError",

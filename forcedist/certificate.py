@@ -194,6 +194,7 @@ def closest_balanceable(layout: Layout, backend: Backend, mu: np.ndarray | None 
     b = ProgramBuilder(layout.nx)
     layout.add_cones(b, mu)
     layout.add_bounds(b)
+    layout.add_linear_constraints(b)
     G = layout.G
     raw = backend.solve(b.build(G.T @ G, G.T @ layout.w))
     if raw.status != "optimal" or raw.x is None:

@@ -152,16 +152,32 @@ class Layout:
             if np.isfinite(c.fn_max):
                 builder.add_in_cone("nonneg", -e[None, :], np.array([c.fn_max]))
 
+    def add_linear_constraints(self, builder: ProgramBuilder) -> None:
+        """The problem's :class:`~forcedist.problem.LinearForceConstraint` rows."""
+        if not self.problem.constraints:
+            return
+        F = self.force_map.reshape(3 * self.n, self.nx)  # vec(F) = F_map @ x
+        for con in self.problem.constraints:
+            M = np.zeros((con.C.shape[0], builder.num_vars))
+            M[:, : self.nx] = con.C @ F
+            lo = np.isfinite(con.lower)
+            hi = np.isfinite(con.upper)
+            if lo.any():
+                builder.add_in_cone("nonneg", M[lo], -con.lower[lo])
+            if hi.any():
+                builder.add_in_cone("nonneg", -M[hi], con.upper[hi])
+
     def add_admissible(
         self,
         builder: ProgramBuilder,
         mu: Sequence[float] | np.ndarray | None = None,
         cone: ConeSpec | None = None,
     ) -> None:
-        """Equilibrium, cones and bounds: the set of admissible distributions."""
+        """Equilibrium, cones, bounds and linear limits: the admissible distributions."""
         self.add_equilibrium(builder)
         self.add_cones(builder, mu, cone)
         self.add_bounds(builder)
+        self.add_linear_constraints(builder)
 
     def has_upper_bounds(self) -> bool:
         return any(np.isfinite(c.fn_max) for c in self.contacts)

@@ -7,7 +7,7 @@ extra wrench is given about ``o``.  Contact forces balance it: ``G f = -w``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, ClassVar
@@ -83,6 +83,46 @@ class ObjectiveSpec:
 
 
 @dataclass(frozen=True)
+class LinearForceConstraint:
+    """Linear limits on the contact forces: ``lower <= C @ F.ravel() <= upper``.
+
+    ``F`` is the ``(n, 3)`` array of aggregate world contact forces [N] (row ``i`` the
+    force of contact ``i``), so ``C`` has shape ``(r, 3n)``.  Robots use it for joint
+    effort limits (DESIGN §7); infinite entries of ``lower``/``upper`` are absent sides.
+
+    Parameters
+    ----------
+    C
+        Shape ``(r, 3n)``.
+    lower, upper
+        Shape ``(r,)``, in the units of ``C @ F`` (e.g. [N·m] for joint torques).
+    labels
+        Name of each row, for reports (e.g. the joint names).
+    """
+
+    C: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    labels: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        C = np.atleast_2d(np.asarray(self.C, dtype=float))
+        r = C.shape[0]
+        lo = np.asarray(self.lower, dtype=float).reshape(-1)
+        hi = np.asarray(self.upper, dtype=float).reshape(-1)
+        if lo.shape != (r,) or hi.shape != (r,):
+            raise InputError("constraints.lower/upper", f"must have shape ({r},)", (lo, hi))
+        if np.any(np.isnan(C)) or np.any(np.isinf(C)):
+            raise InputError("constraints.C", "must be finite", C)
+        if np.any(lo > hi):
+            raise InputError("constraints.lower", "must be <= upper", lo)
+        object.__setattr__(self, "C", C)
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+        object.__setattr__(self, "labels", tuple(self.labels))
+
+
+@dataclass(frozen=True)
 class DistributionProblem:
     """Contacts, body load, objective and cone of one force distribution problem.
 
@@ -100,6 +140,8 @@ class DistributionProblem:
         Free text.
     robot
         Robot stance data when the body comes from a Pinocchio model (DESIGN §7).
+    constraints
+        Extra linear limits on the contact forces (e.g. joint effort limits).
     """
 
     kind: ClassVar[str] = "distribution"
@@ -111,9 +153,18 @@ class DistributionProblem:
     name: str = ""
     description: str = ""
     robot: Any = None
+    constraints: tuple[LinearForceConstraint, ...] = ()
 
     def __post_init__(self) -> None:
         contacts = tuple(self.contacts)
+        cons = tuple(self.constraints)
+        for i, con in enumerate(cons):
+            if not isinstance(con, LinearForceConstraint):
+                raise InputError(f"constraints[{i}]", "must be a LinearForceConstraint", con)
+            if con.C.shape[1] != 3 * len(contacts):
+                raise InputError(f"constraints[{i}].C",
+                                 f"must have {3 * len(contacts)} columns", con.C.shape)
+        object.__setattr__(self, "constraints", cons)
         if not contacts:
             raise InputError("contacts", "at least one contact is needed", self.contacts)
         for i, c in enumerate(contacts):
@@ -177,7 +228,3 @@ class DistributionProblem:
 
         return dump_problem(self)
 
-
-def contacts_from(contacts: Sequence[Contact]) -> tuple[Contact, ...]:
-    """Validate and freeze a contact sequence."""
-    return DistributionProblem(tuple(contacts)).contacts
