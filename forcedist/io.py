@@ -37,7 +37,9 @@ KIND_DUMPERS: dict[str, str] = {
 """``kind`` -> ``module:function(problem) -> table``."""
 
 ROBOT_HOOK = "forcedist.robot:stance_from_table"
-"""Called for a distribution file with a ``[robot]`` table (DESIGN §7)."""
+"""Called as ``hook(table, base_dir)`` for a distribution file with a ``[robot]`` table
+(DESIGN §7); returns the stance object kept as ``problem.robot``, which has ``contacts``,
+``body`` and ``constraints`` (a sequence of LinearForceConstraint)."""
 
 
 def _resolve(target: str) -> Any:
@@ -189,8 +191,11 @@ def distribution_from_table(table: Mapping[str, Any], base_dir: Path) -> Distrib
     if not isinstance(raw_contacts, list) or not raw_contacts:
         raise InputError("contacts", "must be a non-empty list of [[contacts]] tables")
     robot = None
+    constraints: tuple = ()
     if "robot" in table:
-        contacts, body, robot = _resolve(ROBOT_HOOK)(table, base_dir)
+        # the stance object has .contacts, .body and .constraints (effort limits)
+        robot = _resolve(ROBOT_HOOK)(table, base_dir)
+        contacts, body, constraints = robot.contacts, robot.body, tuple(robot.constraints)
     else:
         contacts = [contact_from_table(t, f"contacts[{i}]") for i, t in enumerate(raw_contacts)]
         body = body_from_table(table.get("body", {}))
@@ -202,6 +207,7 @@ def distribution_from_table(table: Mapping[str, Any], base_dir: Path) -> Distrib
         name=str(table.get("name", "")),
         description=str(table.get("description", "")),
         robot=robot,
+        constraints=constraints,
     )
 
 

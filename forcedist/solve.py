@@ -137,6 +137,9 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         sol.info["x"] = x
         sol.info["metrics"] = metrics
         sol.extra.update(_contact_extras(layout, agg.forces, agg.moments))
+    annotate = getattr(layout.problem.robot, "annotate", None)
+    if callable(annotate):
+        annotate(sol, layout)  # robot stances add joint_names and torques (DESIGN §7)
     return sol
 
 
