@@ -26,10 +26,6 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-class BadInput(Exception):
-    """Raised inside the CLI for a fault that must exit 2."""
-
-
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="forcedist", description="Contact force distribution as conic programs.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -158,9 +158,9 @@ def cone_generators(mu: float, torsion: float | None, spec: ConeSpec) -> np.ndar
         edges4 = np.column_stack([edges, np.zeros(k)])
         twist = np.array([[0.0, 0.0, 1.0, torsion], [0.0, 0.0, 1.0, -torsion]])
         return np.vstack([edges4, twist])
-    return np.vstack(
-        [np.column_stack([edges, np.full(k, torsion)]), np.column_stack([edges, np.full(k, -torsion)])]
-    )
+    up = np.column_stack([edges, np.full(k, torsion)])
+    down = np.column_stack([edges, np.full(k, -torsion)])
+    return np.vstack([up, down])
 
 
 def in_cone(x: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec, tol: float) -> bool:

@@ -56,6 +56,18 @@ class ConicProgram:
     def num_vars(self) -> int:
         return self.q.shape[0]
 
+    def shifted(self, x0: np.ndarray) -> ConicProgram:
+        """The same program in the variable ``d = x - x0`` (``x0`` may be shorter than x).
+
+        Used where the answer is expected near ``x0``: interior-point tolerances then
+        apply to ``d`` instead of to an objective dominated by ``||x0||²``.
+        """
+        full = np.zeros(self.num_vars)
+        full[: len(x0)] = x0
+        P_full = self.P + sp.triu(self.P, k=1).T
+        return ConicProgram(self.P, self.q + P_full @ full, self.A, self.b - self.A @ full,
+                            self.cones)
+
     def is_qp(self) -> bool:
         """True when only zero and non-negative cones occur (a QP or LP)."""
         return all(c.kind in ("zero", "nonneg") for c in self.cones)

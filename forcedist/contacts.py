@@ -238,7 +238,8 @@ class SurfaceContact(Contact):
             for i in range(m)
         ]
         area2 = sum(turns)
-        if not (all(t > -1e-12 * scale**2 for t in turns) or all(t < 1e-12 * scale**2 for t in turns)):
+        eps = 1e-12 * scale**2
+        if not (all(t > -eps for t in turns) or all(t < eps for t in turns)):
             raise InputError(self._field("vertices"), "must form a convex polygon in order", verts)
         if abs(area2) < 1e-12 * scale**2:
             raise InputError(self._field("vertices"), "polygon has zero area", verts)

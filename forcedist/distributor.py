@@ -12,7 +12,7 @@ from .backends import get_backend
 from .contacts import Contact, SurfaceContact
 from .errors import InputError
 from .layout import Layout
-from .objectives import get_objective, outcome_from
+from .objectives import Objective, get_objective, outcome_from
 from .problem import DistributionProblem
 from .solution import Solution
 from .solve import make_solution
@@ -121,11 +121,12 @@ class Distributor:
                 self.problem = self.problem.replace(contacts=contacts)
             except InputError as err:
                 raise InputError(err.field, err.message, err.value) from None
-        self.layout = Layout(self.problem, wrench=w)
+        self.layout = Layout(self.problem, wrench=w) if moved else self.layout.with_wrench(w)
         if self._persistent is None:
             outcome = self.objective.run(self.layout, self.backend, self.options)
         else:
-            if moved:
+            plain = type(self.objective).recover is Objective.recover
+            if moved or not plain:
                 prog = self.objective.build(self.layout, self.options)
                 self._persistent.update(A=prog.A, b=prog.b, q=prog.q)
                 self._program = prog
@@ -134,5 +135,7 @@ class Distributor:
                 b[:6] = -w
                 self._persistent.update(b=b)
                 self._program.b = b
-            outcome = outcome_from(self._persistent.solve(), self.layout)
+            outcome = outcome_from(
+                self._persistent.solve(), self.layout,
+                recover=lambda x: self.objective.recover(x, self.layout, self.options))
         return make_solution(self.layout, self.backend, outcome, self.problem.objective.name)

@@ -8,6 +8,7 @@ Objectives (``forcedist.objectives``) add their own variables after ``x``.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -17,7 +18,7 @@ from .cones import ConeSpec, cone_rows
 from .conic import ProgramBuilder
 from .contacts import Atom, SurfaceContact
 from .problem import DistributionProblem
-from .wrench import grasp_map
+from .wrench import grasp_map, skew
 
 
 @dataclass(frozen=True)
@@ -87,10 +88,16 @@ class Layout:
             R = a.frame
             self.force_map[ci, :, o : o + 3] = R
             r = a.position - self.contacts[ci].position
-            self.moment_map[ci, :, o : o + 3] = np.cross(r[:, None], R, axis=0)
+            self.moment_map[ci, :, o : o + 3] = skew(r) @ R
             if a.torsion is not None:
                 self.moment_map[ci, :, o + 3] = a.normal
             self.normal_map[ci, o + 2] = 1.0
+
+    def with_wrench(self, wrench: np.ndarray) -> Layout:
+        """The same layout under another applied wrench (about the same ``o``)."""
+        other = copy.copy(self)
+        other.w = np.asarray(wrench, dtype=float)
+        return other
 
     @property
     def n(self) -> int:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
-from types import MappingProxyType
 from typing import Any, ClassVar
 
 import numpy as np
@@ -79,7 +78,7 @@ class ObjectiveSpec:
         from .objectives import objective_names
 
         v.choice("objective.name", self.name, objective_names())
-        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        object.__setattr__(self, "options", dict(self.options))
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,8 @@ class Backend(abc.ABC):
         """``None`` if this backend can solve ``program``, else the reason it cannot."""
         bad = sorted({c.kind for c in program.cones} - set(self.supports_cones))
         if bad:
-            return f"it has {', '.join(bad)} cones; this backend takes {', '.join(self.supports_cones)}"
+            takes = ", ".join(self.supports_cones)
+            return f"it has {', '.join(bad)} cones; this backend takes {takes}"
         return None
 
     @abc.abstractmethod

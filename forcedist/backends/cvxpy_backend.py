@@ -22,6 +22,14 @@ _STATUS = {
 }
 
 
+_TIGHT = {
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    "SCS": {"eps": 1e-9, "max_iters": 200000},
+    "ECOS": {"abstol": 1e-10, "reltol": 1e-10, "feastol": 1e-10},
+}
+"""Tolerances comparable to the direct Clarabel backend's, per cvxpy solver."""
+
+
 class CvxpyBackend(Backend):
     """States the program with cvxpy atoms and hands it to one of cvxpy's solvers.
 
@@ -69,7 +77,7 @@ class CvxpyBackend(Backend):
         prob = cp.Problem(cp.Minimize(obj), cons)
         start = time.perf_counter()
         try:
-            prob.solve(solver=self._solver)
+            prob.solve(solver=self._solver, **_TIGHT.get(self._solver, {}))
         except cp.error.SolverError as err:
             return RawResult("solver_error", None, float("nan"),
                              time.perf_counter() - start, str(err))

@@ -1,0 +1,98 @@
+"""Shared fixtures and random-problem strategies for the test suite."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+
+import forcedist as fd
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = ROOT / "problems"
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+settings.register_profile(
+    "default", deadline=None, suppress_health_check=[HealthCheck.too_slow], print_blob=True
+)
+settings.load_profile("default")
+
+
+@pytest.fixture
+def problems_dir() -> Path:
+    return PROBLEMS
+
+
+def tilted_normal(rng: np.random.Generator, max_tilt: float) -> np.ndarray:
+    """A unit normal within ``max_tilt`` [rad] of +z."""
+    tilt = rng.uniform(0.0, max_tilt)
+    az = rng.uniform(0.0, 2 * math.pi)
+    return np.array([math.sin(tilt) * math.cos(az), math.sin(tilt) * math.sin(az), math.cos(tilt)])
+
+
+def random_problem(
+    seed: int,
+    n: int | None = None,
+    *,
+    max_tilt: float = 0.5,
+    com_spread: float = 0.6,
+    kinds: tuple[str, ...] = ("point",),
+    bounds: bool = False,
+    extra_wrench: bool = True,
+    priorities: bool = False,
+) -> fd.DistributionProblem:
+    """A random legged-stance-like problem (feet around the origin, body above).
+
+    ``com_spread`` scales the horizontal centre-of-mass offset relative to the feet
+    radius: small values give feasible stances, values above 1 often infeasible ones.
+    """
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 7)) if n is None else n
+    radius = rng.uniform(0.2, 0.6)
+    angles = np.sort(rng.uniform(0, 2 * math.pi, n))
+    contacts = []
+    for i, a in enumerate(angles):
+        p = np.array([radius * math.cos(a), radius * math.sin(a), rng.uniform(-0.05, 0.05)])
+        normal = tilted_normal(rng, max_tilt)
+        mu = rng.uniform(0.3, 1.0)
+        kind = kinds[int(rng.integers(len(kinds)))]
+        common = dict(
+            name=f"c{i}",
+            normal=normal,
+            mu=mu,
+            priority=rng.uniform(0.5, 2.0) if priorities else 1.0,
+            weight=rng.uniform(0.5, 2.0),
+        )
+        if bounds:
+            common["fn_max"] = rng.uniform(50.0, 400.0)
+            common["fn_min"] = rng.uniform(0.0, 5.0)
+        if kind == "soft_finger":
+            contacts.append(fd.SoftFingerContact(position=p, torsion=rng.uniform(0.005, 0.03),
+                                                 **common))
+        elif kind == "surface":
+            from forcedist.contacts import contact_frame
+
+            R = contact_frame(normal / np.linalg.norm(normal))
+            hx, hy = rng.uniform(0.03, 0.1, 2)
+            corners = [(hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)]
+            verts = [p + u * R[:, 0] + w * R[:, 1] for u, w in corners]
+            contacts.append(fd.SurfaceContact(vertices=np.array(verts), **common))
+        else:
+            contacts.append(fd.PointContact(position=p, **common))
+    mass = rng.uniform(5.0, 40.0)
+    com = np.array([*(rng.uniform(-1, 1, 2) * radius * com_spread), rng.uniform(0.2, 0.8)])
+    wrench = np.zeros(6)
+    if extra_wrench:
+        wrench[:3] = rng.normal(0, 0.05 * mass * 9.81, 3)
+        wrench[3:] = rng.normal(0, 0.5, 3)
+    body = fd.Body(mass=mass, com=com, wrench=wrench)
+    return fd.DistributionProblem(tuple(contacts), body)
+
+
+seeds = st.integers(min_value=0, max_value=2**31 - 1)
