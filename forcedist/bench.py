@@ -86,7 +86,8 @@ def with_ratios(rows: list[BenchRow], baseline: str,
 CASES: dict[str, Callable[[int], list[BenchRow]]] = {}
 """Case name -> function(repeat) -> rows.  Families register theirs on import."""
 
-CASE_MODULES = ("forcedist.bench_cases",)
+CASE_MODULES = ("forcedist.bench_cases", "forcedist.fixture.bench", "forcedist.bench_margin",
+                "forcedist.robot.bench")
 """Modules imported by :func:`run_bench` so that their cases register."""
 
 

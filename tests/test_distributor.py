@@ -50,6 +50,29 @@ def test_distributor_track_follows_a_moving_load(seed):
     assert np.linalg.norm(sol.forces - first.forces) <= 1e-6 * load_scale(problem)
 
 
+@settings(max_examples=20)
+@given(seeds)
+def test_track_a_previous_solution_keeps_vertex_forces(seed):
+    problem = random_problem(seed, kinds=("point", "surface", "soft_finger"))
+    first = fd.solve(problem)
+    assume(first.status == "optimal")
+    again = fd.solve(problem, objective="track", reference=first)
+    assert np.linalg.norm(again.info["x"] - first.info["x"]) <= 1e-6 * load_scale(problem)
+    # a small extra load moves the answer by little (tracking), never more than min_norm's move
+    w = problem.wrench + np.array([1.0, -1.0, 0.5, 0.05, 0.0, -0.05])
+    tracker = fd.Distributor(problem, objective="track", reference=first)
+    moved = tracker.solve(wrench=w)
+    plain = fd.Distributor(problem).solve(wrench=w)
+    if moved.status == "optimal":
+        W = moved.info["layout"].weight_diagonal()  # track minimises the weighted distance
+
+        def dist(x):
+            return float(np.sqrt(W @ (x - first.info["x"]) ** 2))
+
+        d_track, d_plain = dist(moved.info["x"]), dist(plain.info["x"])
+        assert d_track <= d_plain + 1e-7 * load_scale(problem)
+
+
 def test_solve_many_with_an_executor_keeps_order():
     problems = [fd.load_problem(p) for p in sorted(PROBLEMS.glob("*.toml"))
                 if "kind = \"distribution\"" in p.read_text() and "[robot]" not in p.read_text()]
