@@ -112,8 +112,21 @@ def format_solution(sol: Any) -> str:
     for key, value in sol.extra.items():
         if key in ("surfaces", "torsion_moments"):
             continue
-        lines.append(f"{key}: {value}")
+        lines.append(f"{key}: {_short(value)}")
     return "\n".join(lines)
+
+
+def _short(value: Any, limit: int = 160) -> str:
+    """A value in one line, or a note that it is long (the JSON has it whole)."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, float):
+        return _fmt(value)
+    text = str(value)
+    if len(text) <= limit:
+        return text
+    size = f"{len(value)} entries" if hasattr(value, "__len__") else "long"
+    return f"({size}; see --json)"
 
 
 def _load(path: str) -> Any:

@@ -1,0 +1,105 @@
+"""The HTML report in a real headless browser (Debian's ``chromium``): no console errors,
+every inline image decodes, and a screenshot is not blank.
+
+Skips, saying why, only when no Chromium/Chrome executable is found (the CI installs the
+Debian package ``chromium``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import PROBLEMS
+
+import forcedist as fd
+from forcedist.report import write_report
+
+BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+
+
+def _browser() -> str:
+    for name in BROWSERS:
+        path = shutil.which(name)
+        if path:
+            return path
+    pytest.skip("no headless browser found (looked for " + ", ".join(BROWSERS) +
+                "); install it with `apt-get install -y chromium`")
+
+
+def _run(browser: str, profile: Path, *args: str) -> subprocess.CompletedProcess:
+    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           "--no-first-run", "--disable-extensions", "--hide-scrollbars",
+           f"--user-data-dir={profile}", *args]
+    env = dict(os.environ, HOME=str(profile))
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+
+
+def _console(stderr: str) -> list[str]:
+    """Console messages and uncaught errors from Chromium's ``--enable-logging`` output."""
+    return [line for line in stderr.splitlines() if ":CONSOLE" in line or "Uncaught" in line]
+
+
+def _html_tag(dom: str) -> str:
+    """The opening ``<html ...>`` tag, where the page's check script writes its results."""
+    m = re.search(r"<html[^>]*>", dom)
+    assert m, dom[:500]
+    return m.group(0)
+
+
+def _load(browser: str, page: Path, profile: Path) -> tuple[str, list[str]]:
+    run = _run(browser, profile, "--enable-logging=stderr", "--v=0",
+               "--virtual-time-budget=5000", "--dump-dom", page.as_uri())
+    assert run.returncode == 0, run.stderr[-2000:]
+    return run.stdout, _console(run.stderr)
+
+
+def test_detector_catches_a_broken_page(tmp_path):
+    """The checks below can fail: a page with a script error and a bad image is caught."""
+    browser = _browser()
+    page = tmp_path / "bad.html"
+    good = (tmp_path / "ok.html")
+    problem = fd.load_problem(PROBLEMS / "box_on_wedge.toml")
+    write_report(problem, fd.solve(problem), good)
+    text = good.read_text(encoding="utf-8")
+    text = text.replace("</body>", '<img src="data:image/png;base64,AAAA">'
+                                   "<script>undefinedFunction();</script></body>")
+    page.write_text(text, encoding="utf-8")
+    dom, console = _load(browser, page, tmp_path / "profile")
+    assert any("undefinedFunction" in line for line in console)
+    assert "data-report-errors=" in _html_tag(dom)
+    n = re.search(r'data-report-images="(\d+)/(\d+)"', _html_tag(dom))
+    assert n and n.group(1) != n.group(2)
+
+
+@pytest.mark.parametrize("name", ["hexapod_tripod_slope", "infeasible_stance"])
+def test_report_renders_without_errors_and_is_not_blank(tmp_path, name):
+    browser = _browser()
+    problem = fd.load_problem(PROBLEMS / f"{name}.toml")
+    page = write_report(problem, fd.solve(problem), tmp_path / f"{name}.html")
+    dom, console = _load(browser, page, tmp_path / "profile")
+    assert console == [], console
+    assert "data-report-errors" not in _html_tag(dom)
+    m = re.search(r'data-report-images="(\d+)/(\d+)"', _html_tag(dom))
+    assert m, "the page's load handler did not run"
+    assert int(m.group(2)) >= 1 and m.group(1) == m.group(2)
+    assert "Force space graph" in dom
+    shot = tmp_path / "shot.png"
+    run = _run(browser, tmp_path / "profile2", "--window-size=1200,1600",
+               f"--screenshot={shot}", page.as_uri())
+    assert run.returncode == 0 and shot.exists(), run.stderr[-2000:]
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(shot)[..., :3]
+    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
+    ink = np.mean(np.any(img < 0.9, axis=-1))  # fraction of non-white pixels
+    assert ink > 0.03, ink
+    assert float(img.std()) > 0.05
+    colours = np.unique((img[::8, ::8] * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+    assert len(colours) > 50  # the graph (many colours), not just text
