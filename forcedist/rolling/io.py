@@ -1,0 +1,95 @@
+"""Rolling problem files (DESIGN §10): ``kind = "rolling"``.
+
+::
+
+    kind = "rolling"
+    [body]          # shape = "sphere", radius, mass, center, spin,
+                    # optional com_offset, inertia (3×3 about G, world axes), gravity
+    [[surfaces]]    # type = "plane", point, normal, mu, optional name
+
+``spin`` is a number [rad/s] about ``e_AB`` with two surfaces and the angular velocity
+vector [rad/s] with one.  Unknown keys are errors naming the key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..io import check_keys, require
+from .model import SURFACE_TYPES, Plane, RollingProblem, Sphere
+
+TOP_KEYS = frozenset({"kind", "name", "description", "body", "surfaces"})
+BODY_KEYS = frozenset({"shape", "radius", "mass", "center", "spin", "com_offset", "inertia",
+                       "gravity"})
+SURFACE_KEYS = frozenset({"name", "type", "point", "normal", "mu"})
+SHAPES = ("sphere",)
+
+
+def _reword(err: InputError, where: str) -> InputError:
+    key = err.field.rsplit(".", 1)[-1]
+    return InputError(f"{where}.{key}", err.message, err.value, err.options)
+
+
+def surface_from_table(t: Mapping[str, Any], where: str, index: int) -> Plane:
+    """One ``[[surfaces]]`` entry."""
+    check_keys(t, SURFACE_KEYS, where)
+    kind = t.get("type", "plane")
+    if kind not in SURFACE_TYPES:
+        raise InputError(f"{where}.type", f"unknown surface type {kind!r}", kind,
+                         list(SURFACE_TYPES))
+    for key in ("point", "normal", "mu"):
+        require(t, key, where)
+    name = t.get("name", "AB"[index] if index < 2 else f"S{index}")
+    try:
+        return SURFACE_TYPES[kind](name=name, point=t["point"], normal=t["normal"], mu=t["mu"])
+    except InputError as err:
+        raise _reword(err, where) from None
+
+
+def body_from_table(t: Mapping[str, Any]) -> Sphere:
+    """The ``[body]`` table."""
+    check_keys(t, BODY_KEYS, "body")
+    shape = t.get("shape", "sphere")
+    if shape not in SHAPES:
+        raise InputError("body.shape", f"unknown shape {shape!r}", shape, SHAPES)
+    for key in ("radius", "mass", "center"):
+        require(t, key, "body")
+    kwargs = {k: val for k, val in t.items() if k != "shape"}
+    return Sphere(**kwargs)
+
+
+def rolling_from_table(table: Mapping[str, Any], base_dir: Path) -> RollingProblem:
+    """A :class:`RollingProblem` from a ``kind = "rolling"`` table (``base_dir`` unused)."""
+    check_keys(table, TOP_KEYS, "")
+    body = body_from_table(require(table, "body", ""))
+    raw = require(table, "surfaces", "")
+    if not isinstance(raw, list) or not raw:
+        raise InputError("surfaces", "must be a non-empty list of [[surfaces]] tables")
+    surfaces = tuple(surface_from_table(t, f"surfaces[{i}]", i) for i, t in enumerate(raw))
+    return RollingProblem(body, surfaces, name=str(table.get("name", "")),
+                          description=str(table.get("description", "")))
+
+
+def rolling_to_table(p: RollingProblem) -> dict[str, Any]:
+    """The TOML table of a rolling problem."""
+    b = p.body
+    body: dict[str, Any] = {"shape": "sphere", "radius": b.radius, "mass": b.mass,
+                            "center": b.center, "spin": b.spin, "gravity": b.gravity}
+    if np.any(b.com_offset != 0):
+        body["com_offset"] = b.com_offset
+    if b.inertia is not None:
+        body["inertia"] = b.inertia
+    table: dict[str, Any] = {"kind": "rolling"}
+    if p.name:
+        table["name"] = p.name
+    if p.description:
+        table["description"] = p.description
+    table["body"] = body
+    table["surfaces"] = [{"name": s.name, "type": s.type, "point": s.point, "normal": s.normal,
+                          "mu": s.mu} for s in p.surfaces]
+    return table
