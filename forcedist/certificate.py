@@ -11,11 +11,17 @@ admissible ``f`` has ``y·(G f) >= Σ lower fn_min - Σ upper fn_max``, while ba
 ``y·(G f) = -y·w``: a contradiction.  Without bounds it reduces to ``G_iᵀ y ∈ K_i*`` and
 ``y·w > 0``.  :func:`verify_certificate` checks this from closed-form dual cones, with no
 solver.
+
+Linear force constraints ``lower <= C F <= upper`` (e.g. joint effort limits, rows
+stacked over ``problem.constraints``; ``M = C F_map`` maps ``x`` to them) enter exactly like
+the bounds: multipliers ``linear_lower_j, linear_upper_j >= 0`` give
+``g_k -= M_kᵀ (linear_lower - linear_upper)`` and add
+``Σ linear_lower lower - Σ linear_upper upper`` to the value.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,6 +52,11 @@ class Certificate:
         ``||G f + w||`` at that nearest distribution.
     closest_forces
         Contact forces [N] of that nearest distribution, shape ``(n, 3)``.
+    linear_lower, linear_upper
+        Multipliers of the linear constraint rows ``C F >= lower`` and ``C F <= upper``,
+        one per row of the stacked ``problem.constraints`` (zero where that side is
+        absent), shape ``(r,)``.  With such rows, ``y`` and these multipliers are scaled
+        together so that the largest of them is 1.
     """
 
     y: np.ndarray
@@ -56,9 +67,11 @@ class Certificate:
     closest_wrench: np.ndarray | None = None
     distance: float | None = None
     closest_forces: np.ndarray | None = None
+    linear_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    linear_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "y": self.y.tolist(),
             "lower_multipliers": self.lower.tolist(),
             "upper_multipliers": self.upper.tolist(),
@@ -67,6 +80,20 @@ class Certificate:
             "closest_wrench": None if self.closest_wrench is None else self.closest_wrench.tolist(),
             "distance": self.distance,
         }
+        if self.linear_lower.size:
+            out["linear_lower_multipliers"] = self.linear_lower.tolist()
+            out["linear_upper_multipliers"] = self.linear_upper.tolist()
+        return out
+
+
+def linear_rows(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stacked linear constraint rows on ``x``: ``(M, lower, upper)``, ``M`` (r, nx)."""
+    cons = layout.problem.constraints
+    if not cons:
+        return np.zeros((0, layout.nx)), np.zeros(0), np.zeros(0)
+    F = layout.force_map.reshape(3 * layout.n, layout.nx)
+    return (np.vstack([c.C @ F for c in cons]), np.concatenate([c.lower for c in cons]),
+            np.concatenate([c.upper for c in cons]))
 
 
 def _atom_mus(layout: Layout, mu: np.ndarray | None) -> list[float]:
@@ -92,7 +119,11 @@ def find_certificate(
     atom_rows = [cone_rows(m, a.torsion, spec) for m, a in zip(mus, layout.atoms, strict=True)]
     nz = sum(r.D.shape[0] for rows in atom_rows for r in rows)
     ny, nl, nh = 6, len(lo_idx), len(hi_idx)
-    nv = ny + nz + nl + nh
+    M, c_lo, c_hi = linear_rows(layout)
+    r_lo = np.flatnonzero(np.isfinite(c_lo))
+    r_hi = np.flatnonzero(np.isfinite(c_hi))
+    nb = ny + nz + nl + nh  # first linear-row multiplier
+    nv = nb + len(r_lo) + len(r_hi)
     b = ProgramBuilder(nv)
     zpos = ny
     z_slices = []
@@ -110,6 +141,9 @@ def find_certificate(
             E[2, ny + nz + lo_idx.index(ci)] = -1.0
         if ci in hi_idx:
             E[2, ny + nz + nl + hi_idx.index(ci)] = 1.0
+        o = layout.offsets[k]
+        E[:, nb : nb + len(r_lo)] = -M[r_lo, o : o + a.size].T
+        E[:, nb + len(r_lo) :] = M[r_hi, o : o + a.size].T
         b.add("zero", E, np.zeros(a.size))
     for kind, start, r in z_slices:
         if kind == "zero":
@@ -119,8 +153,13 @@ def find_certificate(
         b.add_in_cone(kind, D)
     if nl + nh:
         D = np.zeros((nl + nh, nv))
-        D[:, ny + nz :] = np.eye(nl + nh)
+        D[:, ny + nz : nb] = np.eye(nl + nh)
         b.add_in_cone("nonneg", D)
+    if nv > nb:  # linear-row multipliers in [0, 1] (they may certify with y = 0)
+        D = np.zeros((2 * (nv - nb), nv))
+        D[: nv - nb, nb:] = np.eye(nv - nb)
+        D[nv - nb :, nb:] = -np.eye(nv - nb)
+        b.add_in_cone("nonneg", D, np.r_[np.zeros(nv - nb), np.ones(nv - nb)])
     box = np.zeros((12, nv))
     box[:6, :6] = np.eye(6)
     box[6:, :6] = -np.eye(6)
@@ -131,6 +170,8 @@ def find_certificate(
         q[ny + nz + j] = -layout.contacts[i].fn_min
     for j, i in enumerate(hi_idx):
         q[ny + nz + nl + j] = layout.contacts[i].fn_max
+    q[nb : nb + len(r_lo)] = -c_lo[r_lo]
+    q[nb + len(r_lo) :] = c_hi[r_hi]
     raw = backend.solve(b.build(None, q))
     if raw.status != "optimal" or raw.x is None:
         return None
@@ -141,21 +182,46 @@ def find_certificate(
         lower[i] = max(raw.x[ny + nz + j], 0.0)
     for j, i in enumerate(hi_idx):
         upper[i] = max(raw.x[ny + nz + nl + j], 0.0)
-    scale = max(float(np.abs(y).max()), 1e-300)
+    lin_lo = np.zeros(len(c_lo))
+    lin_hi = np.zeros(len(c_hi))
+    lin_lo[r_lo] = np.maximum(raw.x[nb : nb + len(r_lo)], 0.0)
+    lin_hi[r_hi] = np.maximum(raw.x[nb + len(r_lo) : nv], 0.0)
+    scale = max(float(np.abs(y).max()), float(np.max(lin_lo, initial=0.0)),
+                float(np.max(lin_hi, initial=0.0)), 1e-300)
     y, lower, upper = y / scale, lower / scale, upper / scale
-    cert = Certificate(y, lower, upper, certificate_value(layout, y, lower, upper), False)
+    lin_lo, lin_hi = lin_lo / scale, lin_hi / scale
+    value = certificate_value(layout, y, lower, upper, lin_lo, lin_hi)
+    cert = Certificate(y, lower, upper, value, False, linear_lower=lin_lo, linear_upper=lin_hi)
     cert.verified = verify_certificate(layout, cert, mu, spec)
     return cert
 
 
-def certificate_value(layout: Layout, y: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
-    """``y·w + Σ lower fn_min - Σ upper fn_max`` [N] (finite bounds only)."""
+def certificate_value(
+    layout: Layout,
+    y: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    linear_lower: np.ndarray | None = None,
+    linear_upper: np.ndarray | None = None,
+) -> float:
+    """``y·w + Σ lower fn_min - Σ upper fn_max + Σ linear_lower lo - Σ linear_upper up``.
+
+    Finite bounds only; a positive multiplier on an absent (infinite) side gives ``-inf``.
+    """
     val = float(y @ layout.w)
     for i, c in enumerate(layout.contacts):
         if lower[i] > 0:
             val += lower[i] * c.fn_min
         if upper[i] > 0:
             val -= upper[i] * c.fn_max
+    _, c_lo, c_hi = linear_rows(layout)
+    for lam, bound, sign in ((linear_lower, c_lo, 1.0), (linear_upper, c_hi, -1.0)):
+        if lam is None or not len(lam):
+            continue
+        used = lam > 0
+        if np.any(~np.isfinite(bound[used])):
+            return -np.inf
+        val += sign * float(lam[used] @ bound[used])
     return val
 
 
@@ -171,15 +237,28 @@ def verify_certificate(
     mus = _atom_mus(layout, mu)
     scale = max(1.0, float(np.abs(layout.G).max()))
     tol = rtol * scale * max(1.0, float(np.abs(cert.y).max()))
+    M, c_lo, _ = linear_rows(layout)
+    lam = np.zeros(len(c_lo))
+    if len(c_lo):
+        if cert.linear_lower.shape != lam.shape or cert.linear_upper.shape != lam.shape:
+            return False
+        if np.any(cert.linear_lower < 0) or np.any(cert.linear_upper < 0):
+            return False
+        lam = cert.linear_lower - cert.linear_upper
+        tol = max(tol, rtol * float(np.abs(M).max(initial=0.0)) * float(np.abs(lam).max()))
     for k, a in enumerate(layout.atoms):
         ci = layout.atom_contact[k]
         g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
         g[2] -= cert.lower[ci] - cert.upper[ci]
+        if len(lam):
+            o = layout.offsets[k]
+            g -= M[:, o : o + a.size].T @ lam
         if not in_dual_cone(g, mus[k], a.torsion, spec, tol):
             return False
     if np.any(cert.lower < 0) or np.any(cert.upper < 0):
         return False
-    value = certificate_value(layout, cert.y, cert.lower, cert.upper)
+    value = certificate_value(layout, cert.y, cert.lower, cert.upper,
+                              cert.linear_lower, cert.linear_upper)
     return value > rtol * layout.load_scale()
 
 

@@ -225,6 +225,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ForcedistError as err:
         sys.stderr.write(f"forcedist: {err}\n")
         return 1
+    except BrokenPipeError:  # e.g. `forcedist solve ... | head`
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":

@@ -116,9 +116,12 @@ def cone_rows(mu: float, torsion: float | None, spec: ConeSpec) -> list[ConeRows
         zero = [0, 1] if torsion is None else [0, 1, 3]
         return [ConeRows("zero", e[zero]), *rows]
     if spec.type == "exact":
+        # rows scaled by (sin a, cos a), a = atan(mu): well conditioned for any mu
+        sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
         if torsion is None:
-            return [ConeRows("soc", np.vstack([mu * e[2], e[0], e[1]]))]
-        return [ConeRows("soc", np.vstack([e[2], e[0] / mu, e[1] / mu, e[3] / torsion]))]
+            return [ConeRows("soc", np.vstack([sa * e[2], ca * e[0], ca * e[1]]))]
+        return [ConeRows("soc", np.vstack([sa * e[2], ca * e[0], ca * e[1],
+                                           sa * e[3] / torsion]))]
     k = spec.facets
     c = _facet_directions(k)
     reach = math.cos(math.pi / k) if spec.approximation == "inner" else 1.0

@@ -249,4 +249,7 @@ def distribution_to_table(p: DistributionProblem) -> dict[str, Any]:
     table["cone"] = {"type": p.cone.type, "facets": p.cone.facets,
                      "approximation": p.cone.approximation}
     table["contacts"] = [contact_to_table(c) for c in p.contacts]
+    robot_table = getattr(p.robot, "to_table", None)
+    if callable(robot_table):  # a robot stance writes its [robot], [[contacts]] and [body] back
+        table.update(robot_table(p))
     return table

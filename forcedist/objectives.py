@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -58,7 +58,7 @@ class Objective:
     """Base class.  Subclasses set ``name``, ``options`` and override ``build`` or ``run``."""
 
     name: str = ""
-    options: Mapping[str, Callable[[str, Any], Any]] = {}
+    options: ClassVar[Mapping[str, Callable[[str, Any], Any]]] = {}
     """Allowed option names -> validator ``(field, value) -> value``."""
 
     def parse_options(self, raw: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,12 +82,23 @@ class Objective:
     def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
         """Solve the objective; the default solves :meth:`build` once."""
         raw = backend.solve(self.build(layout, options))
-        return outcome_from(raw, layout)
+        return outcome_from(raw, layout, recover=lambda x: self.recover(x, layout, options))
+
+    def recover(self, x: np.ndarray, layout: Layout, options: Mapping[str, Any]) -> np.ndarray:
+        """``x`` from the solution of :meth:`build`'s variables (identity unless shifted)."""
+        return x
 
 
-def outcome_from(raw: RawResult, layout: Layout, mu: np.ndarray | None = None) -> Outcome:
-    """Wrap one backend result."""
+def outcome_from(
+    raw: RawResult,
+    layout: Layout,
+    mu: np.ndarray | None = None,
+    recover: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Outcome:
+    """Wrap one backend result (``recover`` maps the program's variables back to ``x``)."""
     x = None if raw.x is None else raw.x[: layout.nx]
+    if x is not None and recover is not None:
+        x = recover(x)
     return Outcome(raw.status, x, raw.solve_time_s, 1, mu, message=raw.message)
 
 
@@ -100,13 +111,21 @@ def register(obj: Objective) -> Objective:
     return obj
 
 
+LAZY_OBJECTIVES: dict[str, str] = {"min_torque": "forcedist.robot"}
+"""Objective name -> module that registers it when imported (on first use of the name)."""
+
+
 def objective_names() -> list[str]:
-    """Names of every registered objective."""
-    return sorted(_REGISTRY)
+    """Names of every registered objective (and of those registered on first use)."""
+    return sorted(set(_REGISTRY) | set(LAZY_OBJECTIVES))
 
 
 def get_objective(name: str) -> Objective:
     """The registered objective called ``name``."""
+    if name in LAZY_OBJECTIVES and name not in _REGISTRY:
+        from importlib import import_module
+
+        import_module(LAZY_OBJECTIVES[name])
     v.choice("objective.name", name, _REGISTRY)
     return _REGISTRY[name]
 
@@ -134,32 +153,77 @@ class MinNorm(Objective):
         return b.build(np.diag(2.0 * layout.weight_diagonal()), np.zeros(layout.nx))
 
 
-def _reference(field_name: str, value: Any) -> np.ndarray:
+@dataclass(frozen=True)
+class AtomReference:
+    """A previous solution's per-atom world forces [N] (m, 3) and torsions [N·m] (m,)."""
+
+    names: tuple[str, ...]
+    forces: np.ndarray
+    torsions: np.ndarray
+
+    @classmethod
+    def from_solution(cls, sol: Any) -> AtomReference:
+        layout = sol.info["layout"]
+        x = sol.info["x"]
+        forces = np.array([a.frame @ layout.local(k, x)[:3] for k, a in enumerate(layout.atoms)])
+        tors = np.array([layout.local(k, x)[3] if a.torsion is not None else 0.0
+                         for k, a in enumerate(layout.atoms)])
+        return cls(tuple(sol.contacts), forces, tors)
+
+
+def _reference(field_name: str, value: Any) -> np.ndarray | AtomReference:
+    """Reference forces ``(n, 3)`` [N], or a previous optimal Solution of the same contacts."""
+    info = getattr(value, "info", None)
+    if isinstance(info, dict):
+        if getattr(value, "status", None) != "optimal" or "x" not in info:
+            raise InputError(field_name, "a reference solution must be optimal",
+                             getattr(value, "status", None))
+        return AtomReference.from_solution(value)
     return v.matrix(field_name, value, None, 3)
 
 
 class Track(Objective):
     """Minimise ``Σ weight_i ||f_i - f_ref,i||²``: stay near a previous solution.
 
-    Option ``reference``: the reference forces [N], shape ``(n, 3)``, world; a surface's
-    reference is its total force, shared evenly by its vertices.
+    Option ``reference``: the reference forces [N], shape ``(n, 3)``, world (a surface's
+    reference is its total force, shared evenly by its vertices), or a previous optimal
+    :class:`~forcedist.Solution` of the same contacts, whose every vertex force and
+    torsional moment is then tracked (what a controller wants).
     """
 
     name = "track"
-    options = {"reference": _reference}
+    options: ClassVar[Mapping[str, Callable[[str, Any], Any]]] = {"reference": _reference}
 
     def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
+        """The program in ``d = x - x_ref``, well conditioned when ``x`` is near ``x_ref``."""
+        W, x_ref = self._reference_local(layout, options)
+        b = ProgramBuilder(layout.nx)
+        layout.add_admissible(b)
+        return b.build(np.diag(2.0 * W), -2.0 * W * x_ref).shifted(x_ref)
+
+    def recover(self, x: np.ndarray, layout: Layout, options: Mapping[str, Any]) -> np.ndarray:
+        return x + self._reference_local(layout, options)[1]
+
+    def _reference_local(self, layout: Layout, options: Mapping[str, Any]):
         ref = options.get("reference")
         if ref is None:
             raise InputError("objective.reference", "track needs reference forces (n, 3) [N]")
+        if isinstance(ref, AtomReference):
+            names = tuple(c.name for c in layout.contacts)
+            if ref.names != names or len(ref.forces) != len(layout.atoms):
+                raise InputError("objective.reference",
+                                 "the reference solution has other contacts", ref.names)
+            x = np.zeros(layout.nx)
+            for k, a in enumerate(layout.atoms):
+                o = layout.offsets[k]
+                x[o : o + 3] = a.frame.T @ ref.forces[k]
+                if a.torsion is not None:
+                    x[o + 3] = ref.torsions[k]
+            return layout.weight_diagonal(), x
         if ref.shape != (layout.n, 3):
             raise InputError("objective.reference",
                              f"must have shape ({layout.n}, 3), got {ref.shape}", ref)
-        W = layout.weight_diagonal()
-        x_ref = layout.world_to_local(ref)
-        b = ProgramBuilder(layout.nx)
-        layout.add_admissible(b)
-        return b.build(np.diag(2.0 * W), -2.0 * W * x_ref)
+        return layout.weight_diagonal(), layout.world_to_local(ref)
 
 
 class MinPeak(Objective):
@@ -227,7 +291,9 @@ class MinFriction(Objective):
     """
 
     name = "min_friction"
-    options = {"tol": lambda f, x: v.number(f, x, minimum=0.0, strict=True)}
+    options: ClassVar[Mapping[str, Callable[[str, Any], Any]]] = {
+        "tol": lambda f, x: v.number(f, x, minimum=0.0, strict=True)
+    }
 
     def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
         tol = options.get("tol", 1e-10)
@@ -250,7 +316,8 @@ class MinFriction(Objective):
             total.message = raw.message
             return total
         # an upper end that is certainly feasible: slightly above the ratio of a solution
-        hi = _friction_ratio(layout, raw.x) * (1.0 + 1e-9) + 1e-12
+        ratio = _friction_ratio(layout, raw.x)
+        hi = ratio * (1.0 + 1e-9) + 1e-12 if math.isfinite(ratio) else 1.0
         best = raw.x
         lo = 0.0
         raw0 = attempt(0.0)
@@ -258,16 +325,24 @@ class MinFriction(Objective):
             hi, best = 0.0, raw0.x
         else:
             check = attempt(hi)
-            if check.status == "optimal":
-                best = check.x
-            else:  # the half-space solution was inaccurate; grow until feasible
-                while check.status != "optimal" and hi < 1e12:
-                    hi *= 2.0
-                    check = attempt(hi)
-                best = check.x
+            # the half-space answer may need fn = 0 with f_t != 0, or be inaccurate: grow
+            while check.status != "optimal" and hi < _MU_CEILING:
+                lo = hi if check.status == "infeasible" else lo
+                hi *= 4.0
+                check = attempt(hi)
+            if check.status != "optimal":
+                total.status = "infeasible"
+                total.mu = np.full(n, _MU_CEILING)
+                total.message = f"no friction coefficient up to {_MU_CEILING:g} suffices"
+                return total
+            best = check.x
         while hi - lo > tol * max(1.0, hi):
             mid = 0.5 * (lo + hi)
             r = attempt(mid)
+            if r.status not in ("optimal", "infeasible"):
+                # numerical trouble right at the threshold: the strictly convex variant
+                # of the same feasibility question is better conditioned
+                r = attempt(mid, quadratic=True)
             if r.status == "optimal":
                 hi, best = mid, r.x
             elif r.status == "infeasible":
@@ -281,6 +356,10 @@ class MinFriction(Objective):
         total.x = x[: layout.nx]
         total.values["mu_required"] = hi
         return total
+
+
+_MU_CEILING = 1e8
+"""Largest friction coefficient min_friction tries before it calls a problem infeasible."""
 
 
 def _friction_ratio(layout: Layout, x: np.ndarray) -> float:
@@ -300,3 +379,4 @@ def _friction_ratio(layout: Layout, x: np.ndarray) -> float:
 
 for _obj in (Feasible(), MinNorm(), Track(), MinPeak(), MaxForceMargin(), MinFriction()):
     register(_obj)
+from . import margin  # noqa: E402,F401

@@ -88,7 +88,6 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
     n = layout.n
     status = outcome.status
     certificate = None
-    extra_time = 0.0
     if status in ("infeasible", "solver_error") and outcome.x is None:
         certificate = find_certificate(layout, backend, outcome.mu)
         if certificate is not None and certificate.verified:
@@ -115,7 +114,7 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         utilization=nan.copy(),
         reference_point=layout.reference_point.copy(),
         solver=getattr(backend, "label", backend.name),
-        solve_time_s=outcome.solve_time_s + extra_time,
+        solve_time_s=outcome.solve_time_s,
         certificate=certificate if status == "infeasible" else None,
         cone=layout.cone.describe(),
         message=outcome.message,
@@ -127,6 +126,7 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
     for key, value in outcome.values.items():
         if key not in ("margin_level", "mu_required"):
             sol.info[key] = value
+    sol.extra.update(outcome.values.get("extra", {}))  # objective results for the JSON
     if status == "optimal" and outcome.x is not None:
         x = outcome.x[: layout.nx]
         agg = layout.aggregate(x)

@@ -113,11 +113,23 @@ def test_dual_cone_membership_matches_its_definition(seed):
     torsion = None if seed % 2 else rng.uniform(0.005, 0.05)
     size = 3 if torsion is None else 4
     spec = [ConeSpec(), ConeSpec("pyramid", 5, "inner"), ConeSpec("pyramid", 5, "outer")][seed % 3]
-    samples = []
-    while len(samples) < 400:
-        x = rng.normal(size=size)
-        if in_cone(x, mu, torsion, spec, 0.0):
-            samples.append(x)
+    # points of the cone: random points of its exact or generator description
+    if spec.type == "pyramid":
+        rays = cone_generators(mu, torsion, spec)
+        samples = rng.exponential(size=(400, len(rays))) ** 3 @ rays
+    else:
+        fn = rng.exponential(size=400)
+        r = np.sqrt(rng.uniform(size=400))
+        ang = rng.uniform(0, 2 * math.pi, 400)
+        if torsion is None:
+            samples = np.column_stack([mu * fn * r * np.cos(ang), mu * fn * r * np.sin(ang), fn])
+        else:  # a point of the unit ball in (ft1/mu, ft2/mu, m/gamma), times fn
+            u = rng.normal(size=(400, 3))
+            u *= (rng.uniform(size=(400, 1)) ** (1 / 3)) / np.linalg.norm(u, axis=1, keepdims=True)
+            samples = np.column_stack([mu * fn * u[:, 0], mu * fn * u[:, 1], fn,
+                                       torsion * fn * u[:, 2]])
+    for x in samples[:50]:
+        assert in_cone(x, mu, torsion, spec, 1e-9)
     samples = np.array(samples)
     for _ in range(30):
         g = rng.normal(size=size)

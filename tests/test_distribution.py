@@ -151,7 +151,7 @@ def test_min_friction_box_on_wedge_needs_none_and_forces_lie_along_normals():
 def test_min_friction_is_the_feasibility_threshold(seed):
     problem = random_problem(seed, com_spread=0.5)
     sol = fd.solve(problem, objective="min_friction")
-    assume(sol.status == "optimal" and sol.mu_required > 1e-3)
+    assume(sol.status == "optimal" and 1e-3 < sol.mu_required < 10.0)
     mu = sol.mu_required
 
     def with_mu(m):

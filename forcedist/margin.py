@@ -1,0 +1,268 @@
+"""Objective ``max_margin``: Hong–Cipra margin against slip with contact priority (DESIGN §5).
+
+Problem
+-------
+The margin against slip of contact ``i`` is ``m_i = alpha_i - theta_i`` [rad] (``alpha_i =
+atan(mu_i)``, ``theta_i`` the force angle from the normal).  With priorities ``p_i > 0``:
+
+    maximise s   subject to   m_i >= p_i s  (every atom of contact i),  G x = -w,  bounds,
+
+i.e. every cone is opened to the half-angle ``beta_i(s) = alpha_i - p_i s`` (clipped to
+``[0, pi/2]``: closed to the normal ray, or a half-space).  The feasible sets ``F(s)`` shrink
+as ``s`` grows, so ``s* = max{s : F(s) != {}}`` is the first level at which the opening
+cones admit a distribution.  ``s* <= s_max = min_i alpha_i / p_i`` (a cone closed to its
+normal).  The returned forces are the least ``Σ weight_i ||f_i||²`` among ``F(s*)`` (solved
+at ``s* - 1e-9 / max(1, p_max)`` so that the program keeps an interior): unique.
+``s* < 0`` (no distribution in the contacts' own cones) gives status ``infeasible``, with the
+core's certificate for the contacts' own cones.
+
+Options
+-------
+``priority_mode``
+    ``"weighted"`` (default): rates ``p_i``.  ``"lexicographic"``: the priorities are integer
+    levels (1 first); maximise the smallest margin of level 1 with every other contact in
+    its own cone, fix it, then level 2, and so on.  ``margin_level`` is level 1's value,
+    every level's value is in the JSON under ``margin_levels``.  A fixed level is imposed
+    ``LEX_FIX = 5e-8`` rad below its value (later levels can be very sensitive to it, so
+    it must exceed the search error); the margins then hold to that tolerance.
+``algorithm``
+    ``"fast"`` (default), ``"bisection"`` or ``"incremental"`` (:mod:`forcedist.margin_algorithms`).
+``step``
+    Incremental opening step [rad] (default 1e-3): ``s* - step < margin_level <= s*``.
+``tol``
+    Bisection bracket width [rad] (default 1e-9).
+
+Results: ``margin_level = s*`` [rad]; per-contact margins ``Solution.margins`` [rad] (the
+CLI prints degrees); ``Solution.extra["binding"]``: names of the contacts whose margin
+constraint is active (a surface: any of its vertex atoms); ``Solution.info["history"]``:
+``{"level", "feasible"}`` of every conic solve of the level search, in order.
+
+Cones
+-----
+Soft fingers open consistently with :func:`forcedist.solution.contact_metrics`: the cone of
+``mu_s = tan(beta)`` has torsion radius ``gamma mu_s / mu``, i.e. ``sqrt(||f_t||² + (mu m /
+gamma)²) <= mu_s fn``.  Surfaces open every vertex atom's cone, so the aggregate force has
+margin ``>= p_i s`` too.  Pyramids open to the pyramid of ``mu_s``; with ``inner`` pyramids
+every returned force satisfies the exact-cone bound ``m_i >= p_i s*``; with ``outer``
+pyramids ``s*`` is a level of the pyramid angle only (the exact margin may be lower).
+
+The fast method and why it converges
+------------------------------------
+Write each cone row as ``sigma_r(x; s) = fn sin(beta) - g_r(tau) cos(beta) >= 0`` (``g_r``
+the row's tangential gauge).  ``sigma_r`` is concave in ``x`` and, for ``fn >= 0``,
+non-increasing in ``s``, with ``-d sigma_r/ds = rho_r(x) = p_i (fn cos(beta) + g_r sin(beta))``.
+With ``rho`` taken at a reference distribution ``x̄`` (the best one found so far), one
+conic program per trial level ``L`` gives
+
+    T(L) = max t   s.t.   sigma_r(x; L) >= rho_r(x̄) t  (all rows),  G x = -w,  bounds,
+                          -1 <= t <= s_max - L.
+
+- *Exact oracle*: ``t = 0`` leaves exactly the cones of level ``L``, so ``T(L) >= 0`` iff
+  ``F(L)`` is non-empty; unlike the plain feasibility problem this program always has an
+  interior (``t`` can drop), so its sign stays reliable next to ``s*``.  A distribution in
+  the cones of ``L`` (checked independently of the solver) proves ``L <= s*``; ``T(L) < 0``
+  from a full-accuracy solve (or an infeasibility certificate) proves ``L > s*``.
+- *Newton step*: ``sigma_r(x; L + t) = sigma_r(x; L) - rho_r(x) t + O(t²)``, so the model row
+  differs from "``x`` in the cones of level ``L + t``" by ``O(t²) + O(t ||x - x̄||)``.  Hence
+  ``T(L) = s* - L + O((s* - L)²) + O((s* - L) ||x - x̄||)`` and ``L + T(L)`` is a Newton step
+  on the root ``s*`` of ``T``.  This is Dinkelbach's parametric method for the generalised
+  fractional program ``max_x min_r level_r(x)``, in the scaled form of Crouzeix, Ferland &
+  Schaible (1985) with the denominators replaced by the first-order rates: it converges
+  quadratically once ``x̄`` settles on the optimal distribution (the rates are refreshed at
+  every new best distribution), linearly before.
+- *Safeguard*: the bracket ``[lo, hi]`` keeps the best proven levels on both sides (``lo`` is
+  the level the best distribution actually reaches); a trial outside it, or any trial after
+  two that did not halve the bracket, is replaced by the midpoint (so the method is never
+  much slower than bisection), and at most 40 trials are made.
+- *Certified stop*: when the predicted gain is below ``1e-9`` rad (the solvers' accuracy on
+  ``t``), the level ``lo + 1e-8`` must be proven empty; then ``s* ∈ [lo, lo + 1e-8]`` and
+  ``lo`` (in practice within ~1e-10 of ``s*``) is returned.
+
+Every trial is one conic solve of the same sparsity (Clarabel updates the numbers in
+place); a run is typically 3–8 solves plus the final least-norm solve, against ~31 for
+bisection to 1e-9 (see ``forcedist bench``).  Bisection and the incremental opening use
+the plain feasibility problem (falling back to the sign of ``T`` where the solver cannot
+decide) and count a level as feasible only when the returned distribution lies in its
+cones to ``1e-9`` of the load.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from . import _validate as v
+from .backends import Backend
+from .errors import InputError
+from .layout import Layout
+from .margin_algorithms import ALGORITHMS, LevelResult, Opening, OpeningProgram
+from .objectives import Objective, Outcome, register
+
+PRIORITY_MODES = ("weighted", "lexicographic")
+BIND_TOL = 1e-6
+"""A contact binds when some atom's margin is within this of its bound [rad]."""
+LEX_FIX = 5e-8
+"""Lexicographic mode: a fixed level is imposed this much below its value [rad], well above
+the level searches' error, so that later levels do not depend on that error."""
+
+
+def _positive(field: str, value: Any) -> float:
+    return v.number(field, value, minimum=0.0, strict=True)
+
+
+class MaxMargin(Objective):
+    """Hong–Cipra max-margin distribution with contact priority (see module docstring)."""
+
+    name = "max_margin"
+    options: ClassVar[Mapping[str, Any]] = {
+        "priority_mode": lambda f, x: v.choice(f, x, PRIORITY_MODES),
+        "algorithm": lambda f, x: v.choice(f, x, ALGORITHMS),
+        "step": _positive,
+        "tol": _positive,
+    }
+
+    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
+        mode = options.get("priority_mode", "weighted")
+        algorithm = options.get("algorithm", "fast")
+        param = {"fast": 1e-8, "bisection": options.get("tol", 1e-9),
+                 "incremental": options.get("step", 1e-3)}[algorithm]
+        prio = _priorities(layout, mode)
+        prog = OpeningProgram(layout, backend, Opening(prio, np.zeros(layout.n)))
+        out = Outcome("optimal", None)
+        history: list[dict] = []
+        out.values["history"] = history
+        levels: dict[int, float] = {}
+        stages = sorted({int(p) for p in prio}) if mode == "lexicographic" else [0]
+        for lev in stages:
+            if mode == "lexicographic":
+                prog.set_opening(_lex_opening(prio, lev, levels))
+            res: LevelResult = ALGORITHMS[algorithm](prog, 0.0, param)
+            history.extend({**h, "stage": lev} if mode == "lexicographic" else h
+                           for h in res.history)
+            out.message = res.message or out.message
+            if res.status != "optimal" and (not levels or res.status == "solver_error"):
+                out.status = res.status
+                out.solves, out.solve_time_s = prog.solves, prog.solve_time_s
+                return out
+            if res.level is None:  # a later stage is feasible at 0 up to round-off
+                out.message = f"level {lev}: search found no level above 0 ({res.status})"
+            levels[lev] = 0.0 if res.level is None else float(res.level)
+        x, levels = _least_norm(prog, prio, levels, mode, res.x, out)
+        out.solves, out.solve_time_s = prog.solves, prog.solve_time_s
+        s_star = levels[stages[0]]
+        out.values["margin_level"] = s_star
+        out.values["algorithm"] = algorithm
+        if float(np.max(np.abs(layout.aggregate(x).forces))) > 1e6 * layout.load_scale():
+            out.status = "unbounded"
+            out.message = (f"the level s* = {s_star:.6g} rad is approached only as internal "
+                           "forces grow without bound; add fn_max bounds")
+            return out
+        out.x = x
+        alpha = np.array([c.alpha for c in layout.contacts])
+        bound = prio * s_star if mode == "weighted" else np.array(
+            [levels[int(p)] for p in prio])
+        binding = _binding(prog, x, alpha - bound)
+        out.values["binding"] = binding
+        extra: dict[str, Any] = {"binding": binding}
+        if mode == "lexicographic":
+            extra["margin_levels"] = {str(k): val for k, val in levels.items()}
+        out.values["extra"] = extra
+        return out
+
+
+def _priorities(layout: Layout, mode: str) -> np.ndarray:
+    """Rates ``p_i`` (weighted) or integer levels (lexicographic, validated)."""
+    prio = np.array([c.priority for c in layout.contacts])
+    if mode == "lexicographic":
+        for c in layout.contacts:
+            if not float(c.priority).is_integer() or c.priority < 1:
+                raise InputError(f"contact {c.name!r}.priority",
+                                 "must be an integer level >= 1 in lexicographic mode",
+                                 c.priority)
+    return prio
+
+
+def _least_norm(prog: OpeningProgram, prio: np.ndarray, levels: dict[int, float], mode: str,
+                fallback: np.ndarray, out: Outcome) -> tuple[np.ndarray, dict[int, float]]:
+    """Least-norm distribution at the found level(s), just below them so that the program
+    keeps an interior; if the solver fails there, the level is lowered (at most 1e-7 rad,
+    reported) or the search's own distribution is returned (with a message)."""
+    n = prog.layout.n
+    delta = 1e-9 / max(1.0, float(prio.max())) if mode == "weighted" else LEX_FIX
+    for drop in (delta, 10 * delta, 100 * delta):
+        if mode == "weighted":
+            prog.set_opening(Opening(prio, np.zeros(n)))
+            s = levels[0] - drop
+        else:
+            prog.set_opening(Opening(np.zeros(n), np.array([levels[int(p)] - drop
+                                                            for p in prio])))
+            s = 0.0
+        raw = prog.least_norm(s)
+        if raw.status == "optimal":
+            if drop > delta:  # the level search overshot by round-off: report what holds
+                levels = {k: val - (drop - delta) for k, val in levels.items()}
+                out.message = f"least-norm solve needed the level lowered by {drop:.1e} rad"
+            return _polish(prog, raw.x[: prog.layout.nx], s), levels
+    out.message = (out.message + "; " if out.message else "") + (
+        "least-norm solve at s* failed; returning the level search's distribution")
+    return _polish(prog, fallback, s), levels
+
+
+def _lex_opening(prio: np.ndarray, lev: int, fixed: dict[int, float]) -> Opening:
+    """Stage ``lev`` of the lexicographic mode: level ``lev`` opens at rate 1, earlier
+    levels are fixed just below their value, later levels keep their own cones."""
+    rate = np.where(prio == lev, 1.0, 0.0)
+    offset = np.array([fixed[int(p)] - LEX_FIX if int(p) in fixed else 0.0 for p in prio])
+    return Opening(rate, offset)
+
+
+def _polish(prog: OpeningProgram, x: np.ndarray, s: float) -> np.ndarray:
+    """Remove the solver's round-off from the cone constraints of level ``s``.
+
+    Atoms whose force is below ``1e-9`` of the load scale are noise (their angle is
+    meaningless) and become exact zeros (margin ``alpha``); an atom left outside its opened
+    cone by round-off has its tangential part scaled down radially onto the cone (a
+    change of the order of the solver tolerance, visible in ``Solution.residual``).
+    """
+    x = x.copy()
+    lay = prog.layout
+    tiny = 1e-9 * prog.scale
+    beta, _ = prog.betas(s)
+    for k, a in enumerate(lay.atoms):
+        o = lay.offsets[k]
+        cone = prog.cones[k]
+        if np.linalg.norm(x[o : o + a.size]) <= tiny:
+            x[o : o + a.size] = 0.0
+            continue
+        if beta[k] >= math.pi / 2:
+            continue
+        fn = x[cone.fn_idx]
+        if fn <= 0.0:
+            x[o : o + a.size] = 0.0
+            continue
+        g = cone.gauge(x)
+        limit = math.tan(beta[k]) * fn
+        if g > limit:
+            x[cone.tau_idx] *= limit / g
+    return x
+
+
+def _binding(prog: OpeningProgram, x: np.ndarray, beta_bound: np.ndarray) -> list[str]:
+    """Names of contacts with an atom within ``BIND_TOL`` of its cone of half-angle
+    ``beta_bound`` [rad] (cones open beyond pi/2 never bind)."""
+    theta = prog.atom_angles(x)
+    names = []
+    lay = prog.layout
+    for i, c in enumerate(lay.contacts):
+        if beta_bound[i] >= math.pi / 2:
+            continue
+        atoms = [k for k, ci in enumerate(lay.atom_contact) if ci == i]
+        if any(np.isfinite(theta[k]) and theta[k] >= beta_bound[i] - BIND_TOL for k in atoms):
+            names.append(c.name)
+    return names
+
+
+register(MaxMargin())

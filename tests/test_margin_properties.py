@@ -1,0 +1,94 @@
+"""Property tests of ``max_margin`` on random problems with random priorities (issue 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+from checks import load_scale, wrench_residual
+from conftest import random_problem, seeds
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import forcedist as fd
+
+KINDS = st.sampled_from([("point",), ("soft_finger",), ("surface",),
+                         ("point", "soft_finger", "surface")])
+CONES = st.sampled_from([fd.ConeSpec(), fd.ConeSpec(), fd.ConeSpec("pyramid", 4, "inner"),
+                         fd.ConeSpec("pyramid", 6, "inner")])
+
+
+def make(seed: int, kinds, bounds: bool, cone) -> fd.DistributionProblem:
+    return random_problem(seed, kinds=kinds, bounds=bounds, priorities=True,
+                          com_spread=0.6).with_cone(cone)
+
+
+def check_distribution(problem: fd.DistributionProblem, sol: fd.Solution) -> None:
+    """Equilibrium, bounds and the guaranteed margins m_i >= p_i s* of a returned answer."""
+    prio = np.array([c.priority for c in problem.contacts])
+    assert np.all(sol.margins >= prio * sol.margin_level - 1e-7), (
+        sol.margins - prio * sol.margin_level)
+    assert wrench_residual(problem, sol) <= 1e-6 * load_scale(problem)
+    for c, f in zip(problem.contacts, sol.forces, strict=True):
+        fn = float(f @ c.normal)
+        assert c.fn_min - 1e-6 * load_scale(problem) <= fn <= c.fn_max + 1e-6 * load_scale(
+            problem)
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=seeds, kinds=KINDS, bounds=st.booleans(), cone=CONES)
+def test_fast_and_bisection_agree(seed, kinds, bounds, cone):
+    problem = make(seed, kinds, bounds, cone)
+    fast = fd.solve(problem, objective="max_margin")
+    bis = fd.solve(problem, objective="max_margin", algorithm="bisection", tol=1e-9)
+    assert fast.status == bis.status
+    if fast.status != "optimal":
+        assert fast.status == "infeasible"
+        assert fast.certificate is not None and fast.certificate.verified
+        return
+    assert abs(fast.margin_level - bis.margin_level) <= 1e-6
+    s_max = min(c.alpha / c.priority for c in problem.contacts)
+    assert -1e-12 <= fast.margin_level <= s_max + 1e-12
+    check_distribution(problem, fast)
+    check_distribution(problem, bis)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, kinds=KINDS, bounds=st.booleans())
+def test_incremental_agrees_to_its_step(seed, kinds, bounds):
+    step = 5e-3
+    problem = make(seed, kinds, bounds, fd.ConeSpec())
+    fast = fd.solve(problem, objective="max_margin")
+    inc = fd.solve(problem, objective="max_margin", algorithm="incremental", step=step)
+    assert inc.status == fast.status
+    if fast.status == "optimal":
+        assert fast.margin_level - step - 1e-9 <= inc.margin_level <= fast.margin_level + 1e-7
+        check_distribution(problem, inc)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, kinds=KINDS, which=st.integers(0, 20), factor=st.floats(1.05, 3.0))
+def test_raising_a_priority_never_lowers_that_margin(seed, kinds, which, factor):
+    problem = make(seed, kinds, False, fd.ConeSpec())
+    before = fd.solve(problem, objective="max_margin")
+    if before.status != "optimal":
+        return
+    j = which % len(problem.contacts)
+    contacts = list(problem.contacts)
+    old = contacts[j]
+    contacts[j] = type(old)(**{**_fields(old), "priority": old.priority * factor})
+    after = fd.solve(problem.replace(contacts=tuple(contacts)), objective="max_margin")
+    assert after.status == "optimal"
+    assert after.margins[j] >= before.margins[j] - 1e-6
+    # and the guaranteed margin of that contact does not drop either
+    assert contacts[j].priority * after.margin_level >= old.priority * before.margin_level - 1e-7
+
+
+def _fields(c: fd.Contact) -> dict:
+    keys = ["name", "normal", "mu", "priority", "weight", "fn_min", "fn_max", "tangent"]
+    out = {k: getattr(c, k) for k in keys}
+    if c.type == "surface":
+        out["vertices"] = c.vertices
+    else:
+        out["position"] = c.position
+    if c.type == "soft_finger":
+        out["torsion"] = c.torsion
+    return out
