@@ -12,6 +12,7 @@ Run:  python examples/dynamics_cube_wedge.py
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -22,7 +23,8 @@ import numpy as np
 
 from forcedist.dynamics import contact_dynamics, cube_on_wedge, pinocchio_contact_dynamics
 
-OUT = Path(__file__).resolve().parent.parent / "out"
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "out"
+OUT = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_OUT  # output folder
 BETA = np.pi / 6
 SIDE, MASS = 0.2, 1.0
 MOMENT = np.array([0.0, 3.0 * MASS * 9.81 * SIDE, 0.0])  # [N·m] about +y
@@ -94,7 +96,7 @@ def main() -> None:
     verdict = "consistent" if ratio <= 0.5 else "not consistent: the edge must slip"
     print(f"  |f_t| / f_n = {ratio:.4f} against mu = 0.5: sticking is {verdict}")
 
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for mu in (0.0, 0.3):
         rows = simulate(mu)

@@ -11,6 +11,7 @@ Run:  python examples/dynamics_rod_wedge.py
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -26,7 +27,8 @@ from forcedist.dynamics import (
     rod_on_wedge,
 )
 
-OUT = Path(__file__).resolve().parent.parent / "out"
+DEFAULT_OUT = Path(__file__).resolve().parent.parent / "out"
+OUT = Path(sys.argv[1]) if len(sys.argv) > 1 else DEFAULT_OUT  # output folder
 
 
 def report(theta: float, theta_dot: float, mu: float) -> None:
@@ -74,7 +76,7 @@ def simulate(theta0: float, mu: float, dt: float = 1e-3, t_max: float = 3.0):
 def main() -> None:
     report(0.5, -0.8, 0.0)
     report(0.5, -0.8, 0.3)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for mu in (0.0, 0.2):
         rows = simulate(0.9, mu)

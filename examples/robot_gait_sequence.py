@@ -16,6 +16,7 @@ Run:  python examples/robot_gait_sequence.py     (writes out/robot_gait_sequence
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from forcedist.robot import RobotModel, Terrain, plot_stance_sequence, solve_sta
 
 ROOT = Path(__file__).resolve().parent.parent
 URDF = ROOT / "problems" / "robots" / "hexapod.urdf"
-OUT = ROOT / "out"
+OUT = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "out"  # output folder
 TRIPOD_A = ("L1", "R2", "L3")
 TRIPOD_B = ("R1", "L2", "R3")
 LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
@@ -98,7 +99,7 @@ def main() -> None:
     print(f"highest load: step {worst}, {seq.peak_joint[worst]} at "
           f"{seq.peak_torque_ratio[worst]:.0%} of its limit; smallest margin "
           f"{math.degrees(np.nanmin(seq.min_margin)):.2f}°")
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     path = plot_stance_sequence(seq, OUT / "robot_gait_sequence.png",
                                 title=f"hexapod tripod gait ({objective}, effort limits on)")
     print(f"wrote {path}")
