@@ -31,11 +31,13 @@ def _loads(problem, count: int, seed: int = 0) -> list[np.ndarray]:
             for _ in range(count)]
 
 
-def _cvxpy_problem(problem, wrench_param):
-    contacts = problem.contacts
-    o = problem.reference_point
+def cvxpy_world_constraints(contacts, reference_point, wrench) -> tuple[cp.Variable, list]:
+    """The baseline's statement in cvxpy: world forces ``F`` (n, 3) [N], equilibrium about
+    ``reference_point`` under ``wrench`` (an array or a cvxpy Parameter, (6,)) and the
+    exact friction cones."""
+    o = reference_point
     f = cp.Variable((len(contacts), 3))
-    moment = wrench_param[3:]
+    moment = wrench[3:]
     cons = []
     for i, c in enumerate(contacts):
         r = c.position - o
@@ -44,7 +46,13 @@ def _cvxpy_problem(problem, wrench_param):
                                      r[0] * f[i, 1] - r[1] * f[i, 0]])
         fn = f[i] @ c.normal
         cons.append(cp.norm(f[i] - cp.multiply(fn, c.normal)) <= c.mu * fn)
-    cons += [cp.sum(f, axis=0) + wrench_param[:3] == 0, moment == 0]
+    cons += [cp.sum(f, axis=0) + wrench[:3] == 0, moment == 0]
+    return f, cons
+
+
+def _cvxpy_problem(problem, wrench_param):
+    contacts = problem.contacts
+    f, cons = cvxpy_world_constraints(contacts, problem.reference_point, wrench_param)
     obj = cp.Minimize(sum(c.weight * cp.sum_squares(f[i]) for i, c in enumerate(contacts)))
     return cp.Problem(obj, cons)
 

@@ -87,7 +87,7 @@ def format_solution(sol: Any) -> str:
         lines.append(f"mu required: {sol.mu_required:.10g}")
     if sol.residual is not None:
         lines.append(f"equilibrium residual: {sol.residual:.3e}")
-    if sol.message:
+    if sol.message and sol.status != "optimal":
         lines.append(f"message: {sol.message}")
     if np.all(np.isfinite(sol.forces)):
         lines.append("")

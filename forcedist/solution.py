@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 
 from .certificate import Certificate
+from .cones import cone_rows
+from .errors import InputError
 
 STATUSES = ("optimal", "infeasible", "unbounded", "solver_error")
 
@@ -56,6 +58,30 @@ def contact_metrics(contacts, forces: np.ndarray, moments: np.ndarray) -> Contac
         util = np.where(ft <= 1e-12 * np.maximum(1.0, np.abs(fn)), 0.0, ft / (mu * fn))
     util = np.where((fn <= 0) & (ft > 1e-12), math.inf, util)
     return ContactMetrics(fn, ft, margins, util)
+
+
+@dataclass(frozen=True)
+class Admissibility:
+    """How well a distribution satisfies the constraints it was solved under.
+
+    Attributes
+    ----------
+    residual
+        Equilibrium residual ``||G x + w||``.
+    cone_violation
+        Largest violation of any atom's friction cone rows (as solved: exact or
+        pyramid), in the rows' own scale (≈ [N]); ``<= 0`` inside.
+    bound_violation
+        Largest violation of ``fn_min <= fn <= fn_max`` and of linear limits.
+    """
+
+    residual: float
+    cone_violation: float
+    bound_violation: float
+
+    def ok(self, tol: float) -> bool:
+        """True when all three are within ``tol`` (absolute, in the problem's units)."""
+        return max(self.residual, self.cone_violation, self.bound_violation) <= tol
 
 
 def _json(value: Any) -> Any:
@@ -151,6 +177,43 @@ class Solution:
         """``fn`` per contact [N], shape ``(n,)``."""
         return self.info["metrics"].normal if "metrics" in self.info else np.full(
             len(self.contacts), np.nan)
+
+    def check(self) -> Admissibility:
+        """Re-check a distribution solution against its own constraints (no solver).
+
+        Raises
+        ------
+        InputError
+            When the solution carries no distribution (status not ``optimal``, or a
+            family without a contact layout).
+        """
+        layout = self.info.get("layout")
+        x = self.info.get("x")
+        if layout is None or x is None:
+            raise InputError("solution", f"no distribution to check (status {self.status!r})",
+                             self.status)
+
+        worst_cone = -np.inf
+        for k, a in enumerate(layout.atoms):
+            loc = layout.local(k, x)
+            for rows in cone_rows(a.mu, a.torsion, layout.cone):
+                r = rows.D @ loc
+                if rows.kind == "soc":
+                    worst_cone = max(worst_cone, float(np.linalg.norm(r[1:]) - r[0]))
+                elif rows.kind == "nonneg":
+                    worst_cone = max(worst_cone, float(-r.min()))
+                else:
+                    worst_cone = max(worst_cone, float(np.abs(r).max()))
+        fn = layout.normal_map @ x
+        lo = np.array([c.fn_min for c in layout.contacts])
+        hi = np.array([c.fn_max for c in layout.contacts])
+        worst_bound = float(max(np.max(lo - fn), np.max(fn - hi), 0.0))
+        F = (layout.force_map @ x).ravel()
+        for con in layout.problem.constraints:
+            v = con.C @ F
+            worst_bound = max(worst_bound, float(np.max(con.lower - v)),
+                              float(np.max(v - con.upper)))
+        return Admissibility(layout.residual(x), worst_cone, worst_bound)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of DESIGN §10."""

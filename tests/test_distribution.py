@@ -51,6 +51,7 @@ def test_min_norm_clarabel_and_cvxpy_agree(seed):
         assert sol.residual <= 1e-8 * scale
         assert wrench_residual(problem, sol) <= 1e-8 * scale
         assert cone_violation(problem, sol) <= 1e-8 * scale
+        assert sol.check().ok(1e-8 * scale)
         assert sol.certificate is None
 
 
@@ -243,3 +244,18 @@ def test_qp_backend_refuses_second_order_cones_clearly():
     problem = fd.load_problem(PROBLEMS / "quadruped_flat.toml")
     with pytest.raises(fd.UnsupportedProblemError, match="soc"):
         fd.solve(problem, solver="qpsolvers")
+
+
+def test_solution_check_detects_a_tampered_distribution():
+    problem = fd.load_problem(PROBLEMS / "three_finger_grasp.toml")
+    sol = fd.solve(problem)
+    good = sol.check()
+    assert good.ok(1e-8)
+    sol.info["x"] = sol.info["x"] * 1.5  # breaks equilibrium, still inside the cones
+    bad = sol.check()
+    assert bad.residual > 1.0 and not bad.ok(1e-3)
+    sol.info["x"][0] += 100.0  # a tangential push far outside the first cone
+    assert sol.check().cone_violation > 10.0
+    infeasible = fd.solve(fd.load_problem(PROBLEMS / "infeasible_stance.toml"))
+    with pytest.raises(ValueError, match="infeasible"):
+        infeasible.check()

@@ -17,6 +17,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..bench import PROBLEMS, BenchRow, register_case, row, time_calls, with_ratios
+from ..bench_cases import cvxpy_world_constraints
 from ..io import load_problem
 from ..solve import solve
 from .sequence import stance_problem
@@ -37,21 +38,11 @@ def _configs(q: np.ndarray, count: int) -> list[np.ndarray]:
 
 def _cvxpy_solve(stance) -> np.ndarray:
     n = len(stance.contacts)
-    o = stance.body.reference_point
-    w = stance.body.applied_wrench()
-    F = cp.Variable((n, 3))
-    moment = w[3:]
-    cons = []
-    for i, c in enumerate(stance.contacts):
-        r = c.position - o
-        moment = moment + cp.hstack([r[1] * F[i, 2] - r[2] * F[i, 1],
-                                     r[2] * F[i, 0] - r[0] * F[i, 2],
-                                     r[0] * F[i, 1] - r[1] * F[i, 0]])
-        fn = F[i] @ c.normal
-        cons.append(cp.norm(F[i] - cp.multiply(fn, c.normal)) <= c.mu * fn)
+    F, cons = cvxpy_world_constraints(stance.contacts, stance.body.reference_point,
+                                      stance.body.applied_wrench())
     lim = stance.model.effort_limits
     tau = stance.g_a + stance.C @ cp.reshape(F, (3 * n,), order="C")
-    cons += [cp.sum(F, axis=0) + w[:3] == 0, moment == 0, tau <= lim, tau >= -lim]
+    cons += [tau <= lim, tau >= -lim]
     cp.Problem(cp.Minimize(cp.sum_squares(F)), cons).solve(solver=cp.CLARABEL)
     return F.value
 
