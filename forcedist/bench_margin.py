@@ -1,8 +1,20 @@
 """Benchmark cases of ``max_margin`` (issue 3): the fast exact method against ``min_norm``
 on the same problem (target <= 6x) and against bisection to 1e-9 (target >= 5x faster).
 
-Every route is the full :func:`forcedist.solve` call (problem layout, solves, Solution),
-run in this process on the same sequence of slightly perturbed loads.
+Two routes, each timing all three methods the same way, on the same sequence of 20 loads
+(the problem's wrench perturbed by a few % of the load, visited in turn):
+
+``Distributor``
+    One :class:`forcedist.Distributor` per method, re-solved with the changing load (what
+    a planner does).  ``min_norm`` keeps one persistent solver; ``max_margin`` keeps its
+    opening program, persistent solvers and (fast method) the previous answer as a warm
+    start (:meth:`forcedist.objectives.Objective.prepare`).  Consecutive loads here are
+    independent draws, not a smooth trajectory, so the warm start is not flattered.
+``forcedist.solve``
+    The full one-shot call (problem copy and validation, layout, assembly, solves,
+    Solution) for every load.
+
+The ``level search only`` rows time the searches alone on programs assembled once.
 """
 
 from __future__ import annotations
@@ -11,6 +23,7 @@ import numpy as np
 
 from .backends import get_backend
 from .bench import PROBLEMS, BenchRow, register_case, row, time_calls, with_ratios
+from .distributor import Distributor
 from .io import load_problem
 from .layout import Layout
 from .margin_algorithms import Opening, OpeningProgram, bisection, fast
@@ -19,6 +32,7 @@ from .solve import solve
 
 FILES = ("hexapod_tripod_slope.toml", "three_finger_grasp.toml",
          "humanoid_double_support.toml", "quadruped_flat.toml")
+BISECTION = {"algorithm": "bisection", "tol": 1e-9}
 
 
 def _perturbed(problem, count: int, seed: int = 0) -> list:
@@ -46,42 +60,66 @@ def _cycler(items: list):
     return nxt
 
 
+def _route_rows(case: str, label: str, make_call, repeat: int) -> list[BenchRow]:
+    """min_norm, fast, bisection and fast-vs-bisection rows of one route.
+
+    ``make_call(objective, options, solves)`` returns a no-argument callable that solves the
+    next load and appends ``Solution.info["solves"]`` to ``solves``.
+    """
+    counts: dict[str, list[int]] = {"fast": [], "bisection": []}
+    t_norm = time_calls(make_call("min_norm", {}, []), repeat)
+    t_fast = time_calls(make_call("max_margin", {}, counts["fast"]), repeat)
+    t_bis = time_calls(make_call("max_margin", BISECTION, counts["bisection"]),
+                       max(10, repeat // 4))
+    base, name_fast = f"{label} min_norm", f"{label} max_margin fast"
+    name_bis = f"{label} max_margin bisection tol=1e-9"
+    rows = [
+        row(case, base, t_norm),
+        row(case, name_fast, t_fast, notes={"solves_median": float(np.median(counts["fast"]))}),
+        row(case, name_bis, t_bis,
+            notes={"solves_median": float(np.median(counts["bisection"]))}),
+    ]
+    rows = with_ratios(rows, base, {name_fast: "<= 6x"})
+    speed = row(case, f"{label} fast (vs bisection)", t_fast,
+                notes={"speedup": float(np.median(t_bis) / np.median(t_fast))})
+    speed.ratio_to = name_bis
+    speed.ratio = speed.median_s / rows[2].median_s
+    speed.target = "<= 0.2x (>= 5x faster)"
+    return [*rows, speed]
+
+
 def margin_case(file: str, repeat: int) -> list[BenchRow]:
-    """Rows of one problem file: min_norm, max_margin fast, max_margin bisection 1e-9."""
+    """Rows of one problem file (see the module docstring)."""
     base = load_problem(PROBLEMS / file)
     case = f"max_margin/{file.removesuffix('.toml')}"
     problems = _perturbed(base, 20)
     feasible = [p for p in problems if solve(p, objective="max_margin").status == "optimal"]
     problems = feasible or problems
-    solves = {}
+    wrenches = [p.wrench for p in problems]
 
-    def route(**kw):
-        nxt = _cycler(problems)
+    def distributor_call(objective: str, options: dict, solves: list[int]):
+        dist = Distributor(base, objective=objective, **options)
+        nxt = _cycler(wrenches)
 
         def call():
-            sol = solve(nxt(), objective="max_margin", **kw)
-            solves.setdefault(kw.get("algorithm", "fast"), []).append(sol.info["solves"])
+            sol = dist.solve(wrench=nxt())
+            solves.append(sol.info["solves"])
             return sol
 
         return call
 
-    nxt_norm = _cycler(problems)
-    t_norm = time_calls(lambda: solve(nxt_norm(), objective="min_norm"), repeat)
-    t_fast = time_calls(route(), repeat)
-    t_bis = time_calls(route(algorithm="bisection", tol=1e-9), max(10, repeat // 4))
-    rows = [
-        row(case, "forcedist.solve min_norm", t_norm),
-        row(case, "max_margin fast", t_fast,
-            notes={"solves_median": float(np.median(solves["fast"]))}),
-        row(case, "max_margin bisection tol=1e-9", t_bis,
-            notes={"solves_median": float(np.median(solves["bisection"]))}),
-    ]
-    rows = with_ratios(rows, "forcedist.solve min_norm", {"max_margin fast": "<= 6x"})
-    speed = row(case, "max_margin fast (vs bisection)", t_fast,
-                notes={"speedup": float(np.median(t_bis) / np.median(t_fast))})
-    speed.ratio_to = "max_margin bisection tol=1e-9"
-    speed.ratio = speed.median_s / rows[2].median_s
-    speed.target = "<= 0.2x (>= 5x faster)"
+    def solve_call(objective: str, options: dict, solves: list[int]):
+        nxt = _cycler(problems)
+
+        def call():
+            sol = solve(nxt(), objective=objective, **options)
+            solves.append(sol.info["solves"])
+            return sol
+
+        return call
+
+    rows = _route_rows(case, "Distributor", distributor_call, repeat)
+    rows += _route_rows(case, "forcedist.solve", solve_call, repeat)
     # the level searches alone, on programs assembled once (no layout, no final solve)
     progs = [OpeningProgram(Layout(p), get_backend(), Opening(
         np.array([c.priority for c in p.contacts]), np.zeros(len(p.contacts))))
@@ -90,10 +128,10 @@ def margin_case(file: str, repeat: int) -> list[BenchRow]:
     s_fast = time_calls(lambda: fast(nxt_f(), 0.0), repeat)
     s_bis = time_calls(lambda: bisection(nxt_b(), 0.0, 1e-9), max(10, repeat // 4))
     search = [row(case, "level search only: bisection 1e-9", s_bis),
-              row(case, "level search only: fast", s_fast)]
+              row(case, "level search only: fast (cold)", s_fast)]
     search = with_ratios(search, "level search only: bisection 1e-9",
-                         {"level search only: fast": "<= 0.2x"})
-    return [*rows, speed, *search]
+                         {"level search only: fast (cold)": "<= 0.2x"})
+    return [*rows, *search]
 
 
 for _file in FILES:

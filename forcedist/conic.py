@@ -44,6 +44,10 @@ class ConicProgram:
         Shape ``(m,)``.
     cones
         The cones in row order; their dimensions sum to ``m``.
+    tolerance
+        Requested relative optimality gap, or ``None`` for the backend's default (1e-10).
+        Programs whose answer is read in flat directions of the objective (a force error
+        grows like the square root of the gap) ask for more, e.g. 1e-13.
     """
 
     P: sp.csc_matrix
@@ -51,6 +55,7 @@ class ConicProgram:
     A: sp.csc_matrix
     b: np.ndarray
     cones: list[Cone]
+    tolerance: float | None = None
 
     @property
     def num_vars(self) -> int:
@@ -66,7 +71,7 @@ class ConicProgram:
         full[: len(x0)] = x0
         P_full = self.P + sp.triu(self.P, k=1).T
         return ConicProgram(self.P, self.q + P_full @ full, self.A, self.b - self.A @ full,
-                            self.cones)
+                            self.cones, self.tolerance)
 
     def is_qp(self) -> bool:
         """True when only zero and non-negative cones occur (a QP or LP)."""
@@ -103,8 +108,11 @@ class ProgramBuilder:
         D = np.atleast_2d(D)
         self.add(kind, -D, np.zeros(D.shape[0]) if d is None else d)
 
-    def build(self, P: np.ndarray | sp.spmatrix | None, q: np.ndarray) -> ConicProgram:
-        """Assemble the program with objective ``½ xᵀPx + qᵀx``."""
+    def build(
+        self, P: np.ndarray | sp.spmatrix | None, q: np.ndarray, tolerance: float | None = None
+    ) -> ConicProgram:
+        """Assemble the program with objective ``½ xᵀPx + qᵀx`` (``tolerance``: see
+        :class:`ConicProgram`)."""
         order = {"zero": 0, "nonneg": 1, "soc": 2, "pow3": 2}
         blocks = sorted(enumerate(self._blocks), key=lambda t: (order[t[1][0].kind], t[0]))
         cones: list[Cone] = []
@@ -123,4 +131,5 @@ class ProgramBuilder:
             P_csc = sp.csc_matrix((self.num_vars, self.num_vars))
         else:
             P_csc = sp.triu(sp.csc_matrix(P), format="csc")
-        return ConicProgram(P_csc, np.asarray(q, dtype=float), sp.csc_matrix(A), b, cones)
+        return ConicProgram(P_csc, np.asarray(q, dtype=float), sp.csc_matrix(A), b, cones,
+                            tolerance)

@@ -60,7 +60,9 @@ class Distributor:
 
     Single-program objectives keep one persistent solver (Clarabel updates its data in
     place when the sparsity is unchanged); sequential ones (``min_friction``,
-    ``max_margin``) re-run on the updated layout.
+    ``max_margin``) re-run on the updated layout, reusing the state of
+    :meth:`~forcedist.objectives.Objective.prepare` when they keep one (``max_margin``: its
+    assembled opening program, persistent solvers and warm start).
 
     Parameters
     ----------
@@ -84,6 +86,9 @@ class Distributor:
         self.options = self.objective.parse_options(self.problem.objective.options)
         self.layout = Layout(self.problem)
         self._persistent = None
+        self._state = None  # per-layout state of a sequential objective (prepare)
+        if not self.objective.single_program():
+            self._state = self.objective.prepare(self.layout, self.backend, self.options)
         if self.objective.single_program():
             self._program = self.objective.build(self.layout, self.options)
             self._persistent = self.backend.persistent(self._program)
@@ -122,7 +127,12 @@ class Distributor:
             except InputError as err:
                 raise InputError(err.field, err.message, err.value) from None
         self.layout = Layout(self.problem, wrench=w) if moved else self.layout.with_wrench(w)
-        if self._persistent is None:
+        if self._state is not None and moved:
+            self._state = self.objective.prepare(self.layout, self.backend, self.options)
+        if self._state is not None:
+            outcome = self.objective.run(self.layout, self.backend, self.options,
+                                         state=self._state)
+        elif self._persistent is None:
             outcome = self.objective.run(self.layout, self.backend, self.options)
         else:
             plain = type(self.objective).recover is Objective.recover

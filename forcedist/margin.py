@@ -84,12 +84,30 @@ bisection to 1e-9 (see ``forcedist bench``).  Bisection and the incremental open
 the plain feasibility problem (falling back to the sign of ``T`` where the solver cannot
 decide) and count a level as feasible only when the returned distribution lies in its
 cones to ``1e-9`` of the load.
+
+Re-solves (:class:`~forcedist.Distributor`)
+-------------------------------------------
+:meth:`MaxMargin.prepare` assembles the opening program once per layout (two persistent
+solvers: the trials, and the least-norm QP whose ``P`` is fixed); a new load only changes
+the equilibrium right-hand side and the load scale (:meth:`OpeningProgram.set_layout`).
+The weighted fast method then starts from the previous answer ``(s*, x)``: first trial at
+the previous ``s*`` with the rates of the previous ``x``, then Newton steps from there (after
+a too-high trial, with the rates of that trial's distribution), up to ``WARM_TRIES`` before
+the cold start at 0.  Every verdict is still the exact oracle's, so the proven bracket and
+the answer are those of a cold start; typically 4 trials + the least-norm solve, against
+5–10 cold.  Merging the certifying probe or the last trial with the least-norm solve (the
+least-norm solve at ``c - delta`` for the Newton estimate ``c`` would prove ``F(c - delta)``
+non-empty if its distribution lay in those cones) was tried and rejected: that program has a
+very thin interior, Clarabel often returns ``AlmostSolved`` with the distribution outside
+the cones by ~1e-8 rad, or declares it infeasible when ``c`` overshoots ``s*`` by more than
+``delta`` — so it cannot serve as a proof, and the fallbacks cost more than was saved.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -98,7 +116,7 @@ from . import _validate as v
 from .backends import Backend
 from .errors import InputError
 from .layout import Layout
-from .margin_algorithms import ALGORITHMS, LevelResult, Opening, OpeningProgram
+from .margin_algorithms import ALGORITHMS, LevelResult, Opening, OpeningProgram, fast
 from .objectives import Objective, Outcome, register
 
 PRIORITY_MODES = ("weighted", "lexicographic")
@@ -124,13 +142,40 @@ class MaxMargin(Objective):
         "tol": _positive,
     }
 
-    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
+    def prepare(self, layout: Layout, backend: Backend, options: Mapping[str, Any]
+                ) -> MarginState:
+        """The opening program of ``layout``, assembled once, with its persistent solvers
+        (kept by :class:`~forcedist.Distributor` across re-solves with other loads)."""
+        prio = _priorities(layout, options.get("priority_mode", "weighted"))
+        return MarginState(OpeningProgram(layout, backend, Opening(prio, np.zeros(layout.n))),
+                           prio)
+
+    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any],
+            state: MarginState | None = None) -> Outcome:
+        """Solve (see the module docstring); ``state`` from :meth:`prepare` on a layout of the
+        same contacts is reused (only the wrench may differ) and warm-starts the fast method
+        from its previous answer."""
         mode = options.get("priority_mode", "weighted")
         algorithm = options.get("algorithm", "fast")
         param = {"fast": 1e-8, "bisection": options.get("tol", 1e-9),
                  "incremental": options.get("step", 1e-3)}[algorithm]
-        prio = _priorities(layout, mode)
-        prog = OpeningProgram(layout, backend, Opening(prio, np.zeros(layout.n)))
+        if state is None or not state.fits(layout, backend):
+            state = self.prepare(layout, backend, options)
+        else:
+            state.prog.set_layout(layout)
+        prio, prog = state.prio, state.prog
+        prog.set_opening(Opening(prio, np.zeros(layout.n)))
+        solves0, time0 = prog.solves, prog.solve_time_s
+        warm = state.last if mode == "weighted" and algorithm == "fast" else None
+        out = self._search(layout, prog, prio, mode, algorithm, param, warm)
+        out.solves, out.solve_time_s = prog.solves - solves0, prog.solve_time_s - time0
+        if out.status == "optimal" and out.x is not None and mode == "weighted":
+            state.last = (float(out.values["margin_level"]), out.x)
+        return out
+
+    def _search(self, layout: Layout, prog: OpeningProgram, prio: np.ndarray, mode: str,
+                algorithm: str, param: float, warm: tuple[float, np.ndarray] | None
+                ) -> Outcome:
         out = Outcome("optimal", None)
         history: list[dict] = []
         out.values["history"] = history
@@ -139,19 +184,20 @@ class MaxMargin(Objective):
         for lev in stages:
             if mode == "lexicographic":
                 prog.set_opening(_lex_opening(prio, lev, levels))
-            res: LevelResult = ALGORITHMS[algorithm](prog, 0.0, param)
+            if mode == "weighted" and algorithm == "fast":
+                res: LevelResult = fast(prog, 0.0, param, start=warm)
+            else:
+                res = ALGORITHMS[algorithm](prog, 0.0, param)
             history.extend({**h, "stage": lev} if mode == "lexicographic" else h
                            for h in res.history)
             out.message = res.message or out.message
             if res.status != "optimal" and (not levels or res.status == "solver_error"):
                 out.status = res.status
-                out.solves, out.solve_time_s = prog.solves, prog.solve_time_s
                 return out
             if res.level is None:  # a later stage is feasible at 0 up to round-off
                 out.message = f"level {lev}: search found no level above 0 ({res.status})"
             levels[lev] = 0.0 if res.level is None else float(res.level)
         x, levels = _least_norm(prog, prio, levels, mode, res.x, out)
-        out.solves, out.solve_time_s = prog.solves, prog.solve_time_s
         s_star = levels[stages[0]]
         out.values["margin_level"] = s_star
         out.values["algorithm"] = algorithm
@@ -171,6 +217,30 @@ class MaxMargin(Objective):
             extra["margin_levels"] = {str(k): val for k, val in levels.items()}
         out.values["extra"] = extra
         return out
+
+
+@dataclass
+class MarginState:
+    """Per-layout state of ``max_margin`` (:meth:`MaxMargin.prepare`).
+
+    Attributes
+    ----------
+    prog
+        The opening program, assembled once, with its persistent solvers.
+    prio
+        Priorities ``p_i`` per contact [-], shape ``(n,)``.
+    last
+        ``(s*, x)`` of the last optimal weighted answer [rad, local coordinates], the warm
+        start of the next fast search, or ``None``.
+    """
+
+    prog: OpeningProgram
+    prio: np.ndarray
+    last: tuple[float, np.ndarray] | None = None
+
+    def fits(self, layout: Layout, backend: Backend) -> bool:
+        """Whether ``layout`` has this state's contacts (``Layout.with_wrench`` of it)."""
+        return self.prog.backend is backend and layout.G is self.prog.layout.G
 
 
 def _priorities(layout: Layout, mode: str) -> np.ndarray:

@@ -50,14 +50,16 @@ import scipy.sparse as sp
 
 from .backends import Backend, RawResult
 from .conic import Cone, ConicProgram, ProgramBuilder
+from .errors import InputError
 from .layout import Layout
 
 HALF_PI = 0.5 * math.pi
 FEAS_TOL = 1e-9
+"""Cone tolerance of a feasibility verdict, relative to the load scale [-]."""
 GAIN_TOL = 1e-9
 """Predicted gain [rad] below which the fast method has converged to the solver accuracy."""
-"""Cone tolerance of a feasibility verdict, relative to the load scale [-]."""
-"""Cone tolerance of a feasibility verdict, relative to the load scale [-]."""
+WARM_TRIES = 3
+"""Warm-started fast method: trials from the start level before falling back to ``s_lo``."""
 T_FLOOR = 1.0
 """Lower bound of the slack variable ``t`` [rad] (keeps the max-t program bounded below)."""
 
@@ -172,6 +174,24 @@ class OpeningProgram:
         self.scale = layout.load_scale()
         self._assemble()
         self._persistent = None
+        self._persistent_qp = None
+        self._beta_memo: tuple | None = None
+        self._row_memo: tuple | None = None
+        self._q_max: bool | None = None  # maximise_t of the persistent solver's q
+
+    def set_layout(self, layout: Layout) -> None:
+        """Use the same contacts under another applied wrench (``layout.with_wrench``).
+
+        Only ``b`` of the equilibrium rows (the first six, ``G x = -w``) and the load scale
+        change; the assembled matrix and the persistent solvers are kept.
+        """
+        if layout.G is not self.layout.G and not (
+                layout.G.shape == self.layout.G.shape and np.array_equal(layout.G, self.layout.G)):
+            raise InputError("layout", "set_layout needs the same contacts (build a new "
+                             "OpeningProgram)")
+        self.layout = layout
+        self.scale = layout.load_scale()
+        self._b[:6] = -np.asarray(layout.w, dtype=float)
 
     # ----- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
@@ -298,11 +318,17 @@ class OpeningProgram:
         self.s_max = opening.s_max(self.alpha)
 
     def betas(self, s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Half-angles per atom at level ``s`` [rad] and whether each moves with ``s``."""
+        """Half-angles per atom at level ``s`` [rad] and whether each moves with ``s``
+        (the last level's arrays are kept: a trial asks for them several times; read-only)."""
         op = self.opening
+        memo = self._beta_memo
+        if memo is not None and memo[0] == s and memo[1] is op:
+            return memo[2]
         raw = (self.alpha - op.offset - op.rate * s)[self.atom_contact]
         moving = (raw > 0.0) & (raw < HALF_PI) & (op.rate[self.atom_contact] > 0)
-        return np.clip(raw, 0.0, HALF_PI), moving
+        out = (np.clip(raw, 0.0, HALF_PI), moving)
+        self._beta_memo = (s, op, out)
+        return out
 
     def program(self, s: float, rho: np.ndarray | None = None, cap: float = 1.0,
                 P: sp.csc_matrix | None = None, maximise_t: bool = False) -> ConicProgram:
@@ -328,36 +354,51 @@ class OpeningProgram:
         prog = self.program(s, rho, cap, maximise_t=maximise_t)
         if self._persistent is None:
             self._persistent = self.backend.persistent(prog)
-        else:
-            self._persistent.update(A=prog.A, b=prog.b, q=prog.q)
+        else:  # q only changes with maximise_t
+            self._persistent.update(A=prog.A, b=prog.b,
+                                    q=None if maximise_t == self._q_max else prog.q)
+        self._q_max = maximise_t
         raw = self._persistent.solve()
         self.solves += 1
         self.solve_time_s += raw.solve_time_s
         return raw
 
     def least_norm(self, s: float) -> RawResult:
-        """Least ``Σ weight_i ||f_i||²`` among the distributions at level ``s``."""
-        diag = np.zeros(self.nv)
-        diag[: self.layout.nx] = 2.0 * self.layout.weight_diagonal()
-        prog = self.program(s, P=sp.diags(diag, format="csc"))
-        prog.A = prog.A.copy()
-        raw = self.backend.solve(prog)
+        """Least ``Σ weight_i ||f_i||²`` among the distributions at level ``s`` (a second
+        persistent solver: ``P`` is fixed per layout, only ``A`` and ``b`` change)."""
+        if self._persistent_qp is None:
+            diag = np.zeros(self.nv)
+            diag[: self.layout.nx] = 2.0 * self.layout.weight_diagonal()
+            prog = self.program(s, P=sp.diags(diag, format="csc"))
+            prog.A = prog.A.copy()
+            self._persistent_qp = self.backend.persistent(prog)
+        else:
+            prog = self.program(s)
+            self._persistent_qp.update(A=prog.A, b=prog.b, q=prog.q)
+        raw = self._persistent_qp.solve()
         self.solves += 1
         self.solve_time_s += raw.solve_time_s
         return raw
 
     # ----- measures of a distribution ------------------------------------------------------
     def _row_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gauge of every atom and of every cone row (soc: one per atom) [N]."""
+        """Gauge of every atom and of every cone row (soc: one per atom) [N] (kept for the
+        last ``x``: a trial's verdict, level and next rates all need them)."""
+        memo = self._row_memo
+        if memo is not None and memo[0].shape == x.shape and np.array_equal(memo[0], x):
+            return memo[1]
         v = self._Gm[:, : len(x)] @ x
         if self._soc:
             g = np.sqrt(np.bincount(self._row_atom, v * v, minlength=self._n_atoms))
-            return g, g
-        return np.maximum.reduceat(v, self._row_start), v
+            out = (g, g)
+        else:
+            out = (np.maximum.reduceat(v, self._row_start), v)
+        self._row_memo = (x.copy(), out)
+        return out
 
     def atom_angles(self, x: np.ndarray) -> np.ndarray:
         """Cone angle ``atan2(g, fn)`` of every atom [rad]; NaN for negligible forces."""
-        x = x[: self.layout.nx]
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
         g, _ = self._row_values(x)
         theta = np.arctan2(g, x[self._fn_idx])
         size = np.sqrt(np.add.reduceat(x * x, self._atom_start))
@@ -377,7 +418,7 @@ class OpeningProgram:
 
     def contains(self, x: np.ndarray, s: float, tol: float) -> bool:
         """Whether every atom of ``x`` lies in its cone of level ``s`` to ``tol`` [N]."""
-        x = x[: self.layout.nx]
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
         beta, _ = self.betas(s)
         fn = x[self._fn_idx]
         if np.any(fn < -tol):
@@ -395,7 +436,7 @@ class OpeningProgram:
 
     def rho(self, x: np.ndarray, s: float) -> np.ndarray:
         """``-d sigma_r / d s`` of every cone row at ``x`` and level ``s`` [N/rad]."""
-        x = x[: self.layout.nx]
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
         beta, moving = self.betas(s)
         _, rows = self._row_values(x)
         rate = self.opening.rate[self.atom_contact] * moving
@@ -526,8 +567,8 @@ def _trial(prog: OpeningProgram, s: float, x_ref: np.ndarray | None
     return None, 0.0, None, raw
 
 
-def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8,
-         max_iter: int = 40) -> LevelResult:
+def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 40,
+         start: tuple[float, np.ndarray] | None = None) -> LevelResult:
     """Safeguarded Newton iteration on the level (see :mod:`forcedist.margin`).
 
     Each step solves, at a trial level ``L``, ``max t`` subject to the rows
@@ -538,26 +579,59 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8,
     (else its midpoint).  When the predicted gain is below ``GAIN_TOL`` (the solvers'
     accuracy on ``t``), the trial ``lo + tol`` must be proven infeasible; the search stops
     once ``hi - lo <= tol`` [rad] with ``hi`` proven, and returns ``lo`` with its distribution.
+
+    ``start = (level, x)`` (a warm start, e.g. the previous solve of a
+    :class:`~forcedist.Distributor`): the first trials are made at ``level`` and then at
+    the Newton estimates from there (rates of ``x``, then of each trial's distribution);
+    every verdict is still the exact oracle's, so the proven bracket and the stopping rule
+    are those of a cold start.  Without a feasible level in ``WARM_TRIES`` trials the cold
+    start at ``s_lo`` follows (the upper end already proven).
     """
     hist: list[dict] = []
-    ok, t, x, raw = _trial(prog, s_lo, None)
-    hist.append({"level": float(s_lo), "feasible": bool(ok)})
-    if ok is None:
-        return LevelResult("solver_error", history=hist, message=raw.message)
-    if not ok:
-        return LevelResult("infeasible", history=hist)
-    x_lo = x
-    lo = max(s_lo, prog.level_of(x_lo))
     hi, hi_proven = prog.s_max, False
-    trial, probe = max(lo, min(s_lo + t, hi)), tol
+    pending: tuple[float, float, np.ndarray] | None = None  # a feasible trial to process
+    if start is not None:
+        trial, x_ref = min(max(float(start[0]), s_lo), prog.s_max), start[1]
+        for _ in range(WARM_TRIES):
+            ok, t, x, raw = _trial(prog, trial, x_ref)
+            hist.append({"level": float(trial), "feasible": bool(ok)})
+            if ok:
+                pending = (trial, t, x)
+                break
+            if ok is None or trial <= s_lo:
+                break
+            hi, hi_proven = min(hi, trial), True
+            if not trial + t > s_lo:  # (t = -inf: proven by an infeasibility certificate)
+                break
+            if x is not None:  # rates at the best distribution of this (too high) level
+                x_ref = x
+            trial = max(s_lo, trial + t)
+    if pending is None:
+        ok, t, x, raw = _trial(prog, s_lo, None)
+        hist.append({"level": float(s_lo), "feasible": bool(ok)})
+        if ok is None:
+            return LevelResult("solver_error", history=hist, message=raw.message)
+        if not ok:
+            return LevelResult("infeasible", history=hist)
+        x_lo = x
+        lo = max(s_lo, prog.level_of(x_lo))
+        trial = max(lo, min(s_lo + t, hi))
+        if hi_proven and not lo < trial < hi:
+            trial = 0.5 * (lo + hi)
+    else:
+        lo, x_lo = pending[0], pending[2]
+    probe = tol
     widths: list[float] = []
     for _ in range(max_iter):
-        if lo >= prog.s_max - GAIN_TOL:
-            return LevelResult("optimal", prog.s_max, x_lo, hist)
-        if hi_proven and hi - lo <= tol * (1.0 + 1e-6):
-            return LevelResult("optimal", lo, x_lo, hist)
-        ok, t, x, raw = _trial(prog, trial, x_lo)
-        hist.append({"level": float(trial), "feasible": bool(ok)})
+        if pending is None:
+            if lo >= prog.s_max - GAIN_TOL:
+                return LevelResult("optimal", prog.s_max, x_lo, hist)
+            if hi_proven and hi - lo <= tol * (1.0 + 1e-6):
+                return LevelResult("optimal", lo, x_lo, hist)
+            ok, t, x, raw = _trial(prog, trial, x_lo)
+            hist.append({"level": float(trial), "feasible": bool(ok)})
+        else:
+            (trial, t, x), ok, pending = pending, True, None
         if ok:
             level = max(trial, prog.level_of(x))
             if level >= lo:

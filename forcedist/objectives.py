@@ -88,6 +88,15 @@ class Objective:
         """``x`` from the solution of :meth:`build`'s variables (identity unless shifted)."""
         return x
 
+    def prepare(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Any:
+        """Optional per-layout state of a sequential objective (default ``None``: none).
+
+        An objective that returns state here must accept it as ``run(..., state=state)``;
+        :class:`~forcedist.Distributor` then passes it to every re-solve whose layout is
+        ``layout.with_wrench(w)`` (same contacts, another load).
+        """
+        return None
+
 
 def outcome_from(
     raw: RawResult,

@@ -21,7 +21,11 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 settings.register_profile(
     "default", deadline=None, suppress_health_check=[HealthCheck.too_slow], print_blob=True
 )
-settings.load_profile("default")
+# CI draws the same examples every run (a landing must not depend on luck); local runs
+# explore new ones.  HYPOTHESIS_PROFILE overrides either.
+settings.register_profile("ci", parent=settings.get_profile("default"), derandomize=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else
+                                     "default"))
 
 
 @pytest.fixture

@@ -330,3 +330,97 @@ def test_pyramid_levels_bracket_the_exact_level(name):
     assert exact.margin_level <= outer.margin_level + 1e-8
     assert inner.margin_level < outer.margin_level
     assert np.all(inner.margins >= inner.margin_level - 1e-7)
+
+
+# ----- re-solves through the Distributor (per-layout state, warm start) -----------------
+def _loads(problem: fd.DistributionProblem, count: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    w = problem.wrench
+    scale = float(np.linalg.norm(w[:3]))
+    return [w + np.concatenate([rng.normal(0, 0.03 * scale, 3), rng.normal(0, 0.003 * scale, 3)])
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize("name", ["hexapod_tripod_slope.toml", "three_finger_grasp.toml",
+                                  "humanoid_double_support.toml"])
+def test_distributor_resolves_match_fresh_bisection(name):
+    """Warm-started re-solves on the kept opening program give the level of a fresh
+    bisection to 1e-6 rad (issue 3's agreement) and the guaranteed margins."""
+    problem = fd.load_problem(PROBLEMS / name)
+    dist = fd.Distributor(problem, objective="max_margin")
+    prog = dist._state.prog
+    prio = np.array([c.priority for c in problem.contacts])
+    for w in _loads(problem, 6, 1):
+        sol = dist.solve(wrench=w)
+        fresh_problem = problem.replace(body=fd.Body(point=problem.reference_point, wrench=w))
+        ref = fd.solve(fresh_problem, objective="max_margin", algorithm="bisection", tol=1e-9)
+        assert sol.status == ref.status
+        if sol.status != "optimal":
+            continue
+        assert abs(sol.margin_level - ref.margin_level) <= 1e-6
+        assert np.all(sol.margins >= prio * sol.margin_level - 1e-7)
+        assert wrench_residual(fresh_problem, sol) <= 1e-6 * float(np.linalg.norm(w))
+        # this call's solves only: a trial is 1-2 solves, the least-norm solve 1-3
+        trials = len(sol.info["history"])
+        assert trials + 1 <= sol.info["solves"] <= 2 * trials + 3
+    assert dist._state.prog is prog  # the program was assembled once
+    # moved contacts: a new opening program for the new layout
+    positions = np.array([c.position for c in problem.contacts]) + 1e-3
+    dist.solve(positions=positions)
+    assert dist._state.prog is not prog
+
+
+def test_kept_program_equals_a_fresh_assembly():
+    """OpeningProgram.set_layout (new wrench) gives the program a fresh assembly gives."""
+    problem = fd.load_problem(PROBLEMS / "three_finger_grasp.toml")  # with fn bounds
+    layout = Layout(problem)
+    prio = np.array([c.priority for c in problem.contacts])
+    prog = OpeningProgram(layout, get_backend(), Opening(prio, np.zeros(3)))
+    for w in _loads(problem, 3, 2):
+        moved = layout.with_wrench(w)
+        prog.set_layout(moved)
+        fresh = OpeningProgram(moved, get_backend(), Opening(prio, np.zeros(3)))
+        a, b = prog.program(0.2), fresh.program(0.2)
+        np.testing.assert_array_equal(a.b, b.b)
+        np.testing.assert_array_equal(a.A.toarray(), b.A.toarray())
+        assert prog.scale == fresh.scale
+    other = Layout(problem.replace(contacts=problem.contacts[:2]))
+    with pytest.raises(fd.InputError):
+        prog.set_layout(other)
+
+
+@pytest.mark.parametrize("where", ["high", "low", "outside"])
+def test_warm_start_anywhere_gives_the_cold_level(where):
+    """The warm start only changes the path: from a level far above s* (with a poor
+    reference distribution), below it, or outside [0, s_max], the fast method returns the
+    level of a cold start to 1e-8 rad (and of bisection to 1e-6), with a distribution that
+    reaches it and a proven-empty level within 1e-8 above."""
+    from forcedist.margin_algorithms import bisection, fast
+
+    problem = fd.load_problem(PROBLEMS / "humanoid_double_support.toml")
+    layout = Layout(problem)
+    prio = np.array([c.priority for c in problem.contacts])
+    prog = OpeningProgram(layout, get_backend(), Opening(prio, np.zeros(layout.n)))
+    ref = fast(prog, 0.0).level
+    assert abs(bisection(prog, 0.0, 1e-9).level - ref) <= 1e-6
+    x_ref = np.random.default_rng(4).normal(size=layout.nx)
+    start = {"high": 0.95 * prog.s_max, "low": 0.1 * ref, "outside": 5.0}[where]
+    res = fast(prog, 0.0, start=(start, x_ref))
+    assert res.status == "optimal"
+    assert abs(res.level - ref) <= 1e-8
+    assert prog.contains(res.x, res.level, 1e-9 * prog.scale)  # the verdict's tolerance
+    assert any(not h["feasible"] and h["level"] <= res.level + 1e-8 + 1e-12 for h in res.history)
+
+
+def test_fresh_infeasible_then_feasible_distributor():
+    """A load no distribution carries, then a feasible one: the kept state recovers."""
+    problem = fd.load_problem(HEXAPOD)
+    dist = fd.Distributor(problem, objective="max_margin")
+    first = dist.solve()
+    w = problem.wrench.copy()
+    w[3:] += np.cross([2.0, 0.0, 0.0], w[:3])  # the weight's line of action far outside
+    bad = dist.solve(wrench=w)
+    assert bad.status == "infeasible" and bad.certificate is not None
+    again = dist.solve(wrench=problem.wrench)
+    assert again.status == "optimal"
+    assert again.margin_level == pytest.approx(first.margin_level, abs=1e-8)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from checks import load_scale, wrench_residual
 from conftest import random_problem, seeds
@@ -77,9 +79,22 @@ def test_raising_a_priority_never_lowers_that_margin(seed, kinds, which, factor)
     contacts[j] = type(old)(**{**_fields(old), "priority": old.priority * factor})
     after = fd.solve(problem.replace(contacts=tuple(contacts)), objective="max_margin")
     assert after.status == "optimal"
-    assert after.margins[j] >= before.margins[j] - 1e-6
+    # the margin the opening controls: a surface's is its smallest vertex margin (its
+    # aggregate force can lose angle while every vertex force gains), DESIGN §5
+    assert controlled_margin(after, j) >= controlled_margin(before, j) - 1e-6
     # and the guaranteed margin of that contact does not drop either
     assert contacts[j].priority * after.margin_level >= old.priority * before.margin_level - 1e-7
+
+
+def controlled_margin(sol: fd.Solution, j: int) -> float:
+    """Contact ``j``'s margin [rad]; for a surface the least margin of its vertex forces."""
+    layout = sol.info["layout"]
+    if layout.contacts[j].type != "surface":
+        return float(sol.margins[j])
+    x = sol.info["x"]
+    return min(
+        math.atan(a.mu) - math.atan2(math.hypot(*layout.local(k, x)[:2]), layout.local(k, x)[2])
+        for k, a in enumerate(layout.atoms) if layout.atom_contact[k] == j)
 
 
 def _fields(c: fd.Contact) -> dict:

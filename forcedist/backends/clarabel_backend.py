@@ -35,13 +35,14 @@ def _cones(program: ConicProgram) -> list:
     return out
 
 
-def _settings(persistent: bool) -> clarabel.DefaultSettings:
+def _settings(persistent: bool, tolerance: float | None = None) -> clarabel.DefaultSettings:
     s = clarabel.DefaultSettings()
     s.verbose = False
-    s.tol_gap_abs = 1e-10
-    s.tol_gap_rel = 1e-10
-    s.tol_feas = 1e-10
-    s.max_iter = 200
+    gap = 1e-10 if tolerance is None else tolerance
+    s.tol_gap_abs = gap
+    s.tol_gap_rel = gap
+    s.tol_feas = max(min(gap, 1e-10), 1e-12)
+    s.max_iter = 200 if tolerance is None else 400
     if persistent:
         s.presolve_enable = False
         s.input_sparse_dropzeros = False
@@ -67,7 +68,8 @@ class ClarabelBackend(Backend):
     def solve(self, program: ConicProgram) -> RawResult:
         start = time.perf_counter()
         solver = clarabel.DefaultSolver(
-            program.P, program.q, program.A, program.b, _cones(program), _settings(False)
+            program.P, program.q, program.A, program.b, _cones(program),
+            _settings(False, program.tolerance),
         )
         return _result(solver, start)
 

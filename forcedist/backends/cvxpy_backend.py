@@ -77,7 +77,11 @@ class CvxpyBackend(Backend):
         prob = cp.Problem(cp.Minimize(obj), cons)
         start = time.perf_counter()
         try:
-            prob.solve(solver=self._solver, **_TIGHT.get(self._solver, {}))
+            opts = dict(_TIGHT.get(self._solver, {}))
+            if program.tolerance is not None and self._solver == "CLARABEL":
+                opts.update(tol_gap_abs=program.tolerance, tol_gap_rel=program.tolerance,
+                            tol_feas=max(min(program.tolerance, 1e-10), 1e-12))
+            prob.solve(solver=self._solver, **opts)
         except cp.error.SolverError as err:
             return RawResult("solver_error", None, float("nan"),
                              time.perf_counter() - start, str(err))
