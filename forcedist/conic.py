@@ -129,7 +129,9 @@ class ProgramBuilder:
             b = np.zeros(0)
         if P is None:
             P_csc = sp.csc_matrix((self.num_vars, self.num_vars))
+        elif isinstance(P, np.ndarray):
+            P_csc = sp.csc_matrix(np.triu(P))  # dense: cheaper than a sparse triu
         else:
-            P_csc = sp.triu(sp.csc_matrix(P), format="csc")
+            P_csc = sp.triu(P, format="csc")
         return ConicProgram(P_csc, np.asarray(q, dtype=float), sp.csc_matrix(A), b, cones,
                             tolerance)
