@@ -73,7 +73,7 @@ class Objective:
 
     def single_program(self) -> bool:
         """True when the objective is one conic program (see :meth:`build`)."""
-        return type(self).build is not Objective.build
+        return type(self).build is not Objective.build and type(self).run is Objective.run
 
     def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
         """The conic program; its first ``layout.nx`` variables are ``x``."""
@@ -236,9 +236,37 @@ class Track(Objective):
 
 
 class MinPeak(Objective):
-    """Minimise ``max_i ||f_i||`` [N] (surfaces: the total force)."""
+    """Minimise ``max_i ||f_i||`` [N] (surfaces: the total force).
+
+    The least peak ``t*`` rarely fixes the distribution, so a second solve returns the
+    least ``Σ weight_i ||f_i||²`` among those whose peak is within ``PEAK_SLACK`` (relative)
+    of ``t*``: the answer is unique.  ``t*`` is reported as ``info["peak"]`` [N].
+    """
 
     name = "min_peak"
+    PEAK_SLACK: ClassVar[float] = 1e-7
+
+    def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
+        first = backend.solve(self.build(layout, options))
+        out = outcome_from(first, layout)
+        if first.status != "optimal" or first.x is None:
+            return out
+        peak = float(first.x[-1])
+        cap = peak * (1.0 + self.PEAK_SLACK) + 1e-12 * layout.load_scale()
+        b = ProgramBuilder(layout.nx)
+        layout.add_admissible(b)
+        for i in range(layout.n):
+            D = np.zeros((4, layout.nx))
+            D[1:] = layout.force_map[i]
+            b.add_in_cone("soc", D, np.array([cap, 0.0, 0.0, 0.0]))
+        second = backend.solve(b.build(np.diag(2.0 * layout.weight_diagonal()),
+                                       np.zeros(layout.nx)))
+        out.solves += 1
+        out.solve_time_s += second.solve_time_s
+        if second.status == "optimal" and second.x is not None:
+            out.x = second.x[: layout.nx]
+        out.values["peak"] = peak
+        return out
 
     def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
         nv = layout.nx + 1

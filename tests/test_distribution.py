@@ -259,3 +259,16 @@ def test_solution_check_detects_a_tampered_distribution():
     infeasible = fd.solve(fd.load_problem(PROBLEMS / "infeasible_stance.toml"))
     with pytest.raises(ValueError, match="infeasible"):
         infeasible.check()
+
+
+@settings(max_examples=40)
+@given(seeds)
+def test_min_peak_answer_is_unique_across_solvers(seed):
+    problem = random_problem(seed, kinds=("point", "surface"))
+    a = fd.solve(problem, objective="min_peak")
+    assume(a.status == "optimal")
+    b = fd.solve(problem, objective="min_peak", solver="cvxpy")
+    assert b.status == "optimal"
+    scale = load_scale(problem)
+    assert np.linalg.norm(a.forces - b.forces) <= 1e-5 * scale
+    assert a.info["peak"] == pytest.approx(np.linalg.norm(a.forces, axis=1).max(), rel=1e-6)
