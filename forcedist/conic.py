@@ -95,6 +95,8 @@ class ProgramBuilder:
         ``A`` has shape ``(r, num_vars)``.  For ``zero`` and ``nonneg`` the rows may be
         merged with others of the same kind; ``soc`` and ``pow3`` form one cone each.
         """
+        if kind not in CONE_KINDS:
+            raise ValueError(f"unknown cone kind {kind!r}; valid: {CONE_KINDS}")
         A = np.atleast_2d(np.asarray(A, dtype=float))
         b = np.atleast_1d(np.asarray(b, dtype=float))
         if A.shape != (b.shape[0], self.num_vars):

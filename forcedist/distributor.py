@@ -16,6 +16,7 @@ from .objectives import Objective, get_objective, outcome_from
 from .problem import DistributionProblem
 from .solution import Solution
 from .solve import make_solution
+from .wrench import skew
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -32,7 +33,7 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         perp /= np.linalg.norm(perp)
         return 2.0 * np.outer(perp, perp) - np.eye(3)
     k = axis / s
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    K = skew(k)
     return np.eye(3) + s * K + (1 - c) * K @ K
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .cones import ConeSpec, cone_rows
 from .conic import ProgramBuilder
-from .contacts import Atom, SurfaceContact
+from .contacts import Atom
 from .problem import DistributionProblem
 from .wrench import grasp_map, skew
 
@@ -103,10 +103,6 @@ class Layout:
     def n(self) -> int:
         """Number of contacts."""
         return len(self.contacts)
-
-    def fn_index(self) -> np.ndarray:
-        """Index in ``x`` of every atom's normal force, shape ``(atoms,)``."""
-        return self.offsets + 2
 
     def local(self, k: int, x: np.ndarray) -> np.ndarray:
         """Local coordinates of atom ``k`` in ``x``."""
@@ -213,6 +209,3 @@ class Layout:
             o = self.offsets[k]
             x[o : o + 3] = a.frame.T @ forces[ci] / counts[ci]
         return x
-
-    def is_surface(self, i: int) -> bool:
-        return isinstance(self.contacts[i], SurfaceContact)

@@ -172,12 +172,6 @@ class Solution:
         """True when the status is ``optimal``."""
         return self.status == "optimal"
 
-    @property
-    def normal_forces(self) -> np.ndarray:
-        """``fn`` per contact [N], shape ``(n,)``."""
-        return self.info["metrics"].normal if "metrics" in self.info else np.full(
-            len(self.contacts), np.nan)
-
     def check(self) -> Admissibility:
         """Re-check a distribution solution against its own constraints (no solver).
 

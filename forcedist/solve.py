@@ -124,7 +124,7 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         if key in outcome.values:
             setattr(sol, key, outcome.values[key])
     for key, value in outcome.values.items():
-        if key not in ("margin_level", "mu_required"):
+        if key not in ("margin_level", "mu_required", "extra"):
             sol.info[key] = value
     sol.extra.update(outcome.values.get("extra", {}))  # objective results for the JSON
     if status == "optimal" and outcome.x is not None:

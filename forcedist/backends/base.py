@@ -9,8 +9,6 @@ import numpy as np
 
 from ..conic import ConicProgram
 
-STATUSES = ("optimal", "infeasible", "unbounded", "solver_error")
-
 
 @dataclass
 class RawResult:
