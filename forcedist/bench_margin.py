@@ -26,7 +26,8 @@ from .bench import PROBLEMS, BenchRow, register_case, row, time_calls, with_rati
 from .distributor import Distributor
 from .io import load_problem
 from .layout import Layout
-from .margin_algorithms import Opening, OpeningProgram, bisection, fast
+from .margin_algorithms import bisection, fast
+from .margin_program import Opening, OpeningProgram
 from .problem import Body
 from .solve import solve
 

@@ -110,11 +110,9 @@ class ProgramBuilder:
         D = np.atleast_2d(D)
         self.add(kind, -D, np.zeros(D.shape[0]) if d is None else d)
 
-    def build(
-        self, P: np.ndarray | sp.spmatrix | None, q: np.ndarray, tolerance: float | None = None
-    ) -> ConicProgram:
-        """Assemble the program with objective ``½ xᵀPx + qᵀx`` (``tolerance``: see
-        :class:`ConicProgram`)."""
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, list[Cone]]:
+        """The rows in cone order as dense ``(A, b, cones)``, ``A`` of shape
+        ``(m, num_vars)`` (what :meth:`build` puts into the program)."""
         order = {"zero": 0, "nonneg": 1, "soc": 2, "pow3": 2}
         blocks = sorted(enumerate(self._blocks), key=lambda t: (order[t[1][0].kind], t[0]))
         cones: list[Cone] = []
@@ -129,6 +127,14 @@ class ProgramBuilder:
         else:
             A = np.zeros((0, self.num_vars))
             b = np.zeros(0)
+        return A, b, cones
+
+    def build(
+        self, P: np.ndarray | sp.spmatrix | None, q: np.ndarray, tolerance: float | None = None
+    ) -> ConicProgram:
+        """Assemble the program with objective ``½ xᵀPx + qᵀx`` (``tolerance``: see
+        :class:`ConicProgram`)."""
+        A, b, cones = self.stacked()
         if P is None:
             P_csc = sp.csc_matrix((self.num_vars, self.num_vars))
         elif isinstance(P, np.ndarray):

@@ -116,7 +116,8 @@ from . import _validate as v
 from .backends import Backend
 from .errors import InputError
 from .layout import Layout
-from .margin_algorithms import ALGORITHMS, LevelResult, Opening, OpeningProgram, fast
+from .margin_algorithms import ALGORITHMS, LevelResult, fast
+from .margin_program import Opening, OpeningProgram
 from .objectives import Objective, Outcome, register
 
 PRIORITY_MODES = ("weighted", "lexicographic")

@@ -16,7 +16,7 @@ import forcedist as fd
 from forcedist.backends import get_backend
 from forcedist.cones import ConeSpec, in_cone
 from forcedist.layout import Layout
-from forcedist.margin_algorithms import Opening, OpeningProgram
+from forcedist.margin_program import Opening, OpeningProgram
 
 HEXAPOD = PROBLEMS / "hexapod_tripod_slope.toml"
 ALGORITHMS = ("fast", "bisection", "incremental")
@@ -269,7 +269,7 @@ def test_rho_is_the_level_derivative():
         beta, _ = prog.betas(level)
         return np.array([x[prog.cones[k].fn_idx] * math.sin(beta[k])
                          - prog.cones[k].row_gauges(x)[j] * math.cos(beta[k])
-                         for k, j, _ in prog._rho_rows])
+                         for k, j in prog.rho_rows])
 
     fd_rho = -(sigma(s + h) - sigma(s - h)) / (2 * h)
     np.testing.assert_allclose(prog.rho(x, s), fd_rho, rtol=1e-6, atol=1e-8)

@@ -6,6 +6,7 @@ import abc
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..conic import ConicProgram
 
@@ -27,6 +28,9 @@ class RawResult:
         Time the backend spent [s].
     message
         The solver's own status word.
+    z
+        Dual variables of the cone rows, shape ``(m,)`` (``Pᵀx + q + Aᵀz = 0``,
+        ``z ∈ K*``), or ``None`` (not optimal, or a backend that does not return them).
     """
 
     status: str
@@ -34,6 +38,7 @@ class RawResult:
     objective: float
     solve_time_s: float
     message: str = ""
+    z: np.ndarray | None = None
 
 
 class Backend(abc.ABC):
@@ -69,15 +74,38 @@ class Backend(abc.ABC):
 
 
 class PersistentSolver:
-    """Re-solves a program whose ``A``, ``b``, ``q`` values change but not its structure."""
+    """Re-solves a program whose ``P``, ``q``, ``A``, ``b`` values change but not its structure.
 
-    def update(
-        self, A: object | None = None, b: np.ndarray | None = None, q: np.ndarray | None = None
-    ) -> None:
+    Attributes
+    ----------
+    program
+        The program as last updated.
+    """
+
+    program: ConicProgram
+
+    def update(self, A: object | None = None, b: np.ndarray | None = None,
+               q: np.ndarray | None = None, P: object | None = None) -> None:
+        """New data; ``A`` and ``P`` as matrices (a new sparsity is allowed)."""
         raise NotImplementedError
+
+    def update_values(self, A: np.ndarray | None = None, b: np.ndarray | None = None,
+                      q: np.ndarray | None = None, P: np.ndarray | None = None) -> None:
+        """New data with ``A`` and ``P`` given as the values of the stored nonzeros of the
+        program the solver was made with (its CSC order; ``P`` upper triangular): the
+        structure is not checked, so re-solves in a loop pay no conversion."""
+        p = self.program
+        self.update(
+            A=None if A is None else csc_with_values(p.A, A), b=b, q=q,
+            P=None if P is None else csc_with_values(p.P, P))
 
     def solve(self) -> RawResult:
         raise NotImplementedError
+
+
+def csc_with_values(M: sp.csc_matrix, values: np.ndarray) -> sp.csc_matrix:
+    """``M``'s sparsity with other nonzero values."""
+    return sp.csc_matrix((np.asarray(values, dtype=float), M.indices, M.indptr), shape=M.shape)
 
 
 class RebuildingSolver(PersistentSolver):
@@ -87,11 +115,11 @@ class RebuildingSolver(PersistentSolver):
         self.backend = backend
         self.program = program
 
-    def update(self, A=None, b=None, q=None) -> None:  # type: ignore[no-untyped-def]
+    def update(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
         p = self.program
         self.program = ConicProgram(
-            p.P, p.q if q is None else q, p.A if A is None else A, p.b if b is None else b, p.cones
-        )
+            p.P if P is None else P, p.q if q is None else q, p.A if A is None else A,
+            p.b if b is None else b, p.cones, p.tolerance)
 
     def solve(self) -> RawResult:
         return self.backend.solve(self.program)

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..conic import ConicProgram
-from .base import Backend, PersistentSolver, RawResult
+from .base import Backend, PersistentSolver, RawResult, csc_with_values
 
 _STATUS = {
     "Solved": "optimal",
@@ -54,9 +54,10 @@ def _result(solver: clarabel.DefaultSolver, start: float) -> RawResult:
     elapsed = time.perf_counter() - start
     word = str(sol.status).split(".")[-1]
     status = _STATUS.get(word, "solver_error")
-    x = np.asarray(sol.x) if status == "optimal" else None
-    obj = float(sol.obj_val) if status == "optimal" else float("nan")
-    return RawResult(status, x, obj, elapsed, word)
+    if status != "optimal":
+        return RawResult(status, None, float("nan"), elapsed, word)
+    return RawResult(status, np.asarray(sol.x), float(sol.obj_val), elapsed, word,
+                     np.asarray(sol.z))
 
 
 class ClarabelBackend(Backend):
@@ -81,41 +82,60 @@ class ClarabelPersistent(PersistentSolver):
     """Keeps one Clarabel solver; updates data in place when the sparsity is unchanged."""
 
     def __init__(self, program: ConicProgram) -> None:
-        self.program = program
+        self._program = program
+        self._values: dict[str, np.ndarray] = {}  # update_values not yet in _program
         self._cones = _cones(program)
-        self._solver = clarabel.DefaultSolver(
-            program.P, program.q, program.A, program.b, self._cones, _settings(True)
-        )
+        self._solver = self._new(program)
 
-    def update(self, A=None, b=None, q=None) -> None:  # type: ignore[no-untyped-def]
+    def _new(self, program: ConicProgram) -> clarabel.DefaultSolver:
+        return clarabel.DefaultSolver(program.P, program.q, program.A, program.b, self._cones,
+                                      _settings(True, program.tolerance))
+
+    @property
+    def program(self) -> ConicProgram:  # type: ignore[override]
+        if self._values:
+            p, vals = self._program, self._values
+            self._values = {}
+            self._program = ConicProgram(
+                csc_with_values(p.P, vals["P"]) if "P" in vals else p.P, vals.get("q", p.q),
+                csc_with_values(p.A, vals["A"]) if "A" in vals else p.A, vals.get("b", p.b),
+                p.cones, p.tolerance)
+        return self._program
+
+    def update(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
         p = self.program
+        new = ConicProgram(
+            p.P if P is None else sp.csc_matrix(P), p.q if q is None else np.asarray(q, float),
+            p.A if A is None else sp.csc_matrix(A), p.b if b is None else np.asarray(b, float),
+            p.cones, p.tolerance)
+        if not (_same_structure(new.A, p.A) and _same_structure(new.P, p.P)):
+            self._program = new
+            self._solver = self._new(new)
+            return
         kwargs: dict = {}
         if A is not None:
-            A = sp.csc_matrix(A)
-            same = (
-                A.shape == p.A.shape
-                and np.array_equal(A.indptr, p.A.indptr)
-                and np.array_equal(A.indices, p.A.indices)
-            )
-            if not same:
-                self.program = ConicProgram(p.P, p.q if q is None else q, A,
-                                            p.b if b is None else b, p.cones)
-                self._solver = clarabel.DefaultSolver(
-                    self.program.P, self.program.q, A, self.program.b, self._cones,
-                    _settings(True),
-                )
-                return
-            kwargs["A"] = A.data.copy()
-            p = ConicProgram(p.P, p.q, A, p.b, p.cones)
+            kwargs["A"] = new.A.data.copy()
+        if P is not None:
+            kwargs["P"] = new.P.data.copy()
         if b is not None:
-            kwargs["b"] = np.asarray(b, dtype=float)
-            p = ConicProgram(p.P, p.q, p.A, kwargs["b"], p.cones)
+            kwargs["b"] = new.b
         if q is not None:
-            kwargs["q"] = np.asarray(q, dtype=float)
-            p = ConicProgram(p.P, kwargs["q"], p.A, p.b, p.cones)
-        self.program = p
+            kwargs["q"] = new.q
+        self._program = new
         if kwargs:
             self._solver.update(**kwargs)
 
+    def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
+        kwargs = {k: np.array(val, dtype=float) for k, val in
+                  (("A", A), ("b", b), ("q", q), ("P", P)) if val is not None}
+        if kwargs:
+            self._solver.update(**kwargs)
+            self._values.update(kwargs)
+
     def solve(self) -> RawResult:
         return _result(self._solver, time.perf_counter())
+
+
+def _same_structure(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
+    return (M.shape == N.shape and np.array_equal(M.indptr, N.indptr)
+            and np.array_equal(M.indices, N.indices))

@@ -1,0 +1,484 @@
+"""The cone opening program behind ``max_margin`` (DESIGN §5), assembled once per layout.
+
+The opened cone
+---------------
+Contact ``i`` (rate ``p_i >= 0``, offset ``c_i`` [rad]) has at level ``s`` the half-angle
+
+    beta_i(s) = clip(alpha_i - c_i - p_i s, 0, pi/2)      [rad]
+
+(weighted mode: ``c_i = 0``; lexicographic mode fixes earlier levels through ``c_i`` with
+``p_i = 0``).  Every atom of the contact must lie in the cone of half-angle ``beta_i``:
+``g(tau) cos(beta) <= fn sin(beta)``, where ``tau`` are the atom's tangential coordinates
+and ``g`` the gauge of the cone's cross-section:
+
+- exact point cone: ``g = ||f_t||``; exact soft finger: ``g = sqrt(||f_t||² + (mu m/gamma)²)``,
+  the tangential magnitude of :func:`forcedist.solution.contact_metrics` — i.e. the cone of
+  friction coefficient ``mu_s = tan(beta)`` with torsion radius ``gamma mu_s / mu``;
+- pyramids: ``g = max_j a_j·tau``, the facet rows of :func:`forcedist.cones.cone_rows`
+  for ``mu_s = tan(beta)`` (soft fingers with torsion radius ``gamma mu_s / mu``),
+  multiplied through by ``cos(beta)``.
+
+Written with ``sin(beta)``/``cos(beta)`` instead of ``tan(beta)``, the rows keep one sparsity
+pattern from the closed cone (``beta = 0``, ``f_t = 0``) to the half-space
+(``beta = pi/2``), so the program is assembled once and only its numbers are updated
+between solves.  ``fn >= 0`` is always a row.
+
+For an inner pyramid the opened pyramid lies inside the exact cone of ``mu_s``, so a
+distribution at level ``s`` has exact-cone margins ``m_i >= p_i s``; with an outer pyramid the
+level only bounds the *pyramid* angle (the exact-cone margin can be lower by up to
+``atan(mu_s / cos(pi/k)) - atan(mu_s)``).
+
+The slack variable ``t``
+------------------------
+The program has one variable after ``x``: ``t`` [rad] with ``-1 <= t <= cap``.  Each cone row
+``r`` of an atom reads ``sigma_r(x; s) >= rho_r t`` with ``sigma_r = fn sin(beta) - g_r(tau)
+cos(beta)``.  With ``rho = 0`` (feasibility, bisection, incremental, final least-norm
+solve) ``t`` is idle.  The fast method uses ``rho_r = p_i (fn cos(beta) + g_r sin(beta))``
+at a reference distribution: ``-rho_r`` is ``d sigma_r / d s``, so ``sigma_r >= rho_r t`` is
+the first-order model of "row ``r`` still holds at level ``s + t``" (see
+:mod:`forcedist.margin` for the method and its convergence).
+
+Units
+-----
+Max-t trials and the least-norm problem are solved in forces divided by the load scale
+``||w||`` (so that ``x`` is of order one whatever the load): with loads of hundreds of newtons
+the unscaled max-t program's ``t`` was only accurate to ~1e-6 rad (it moved by that much
+between solver settings), the scaled one to ~1e-12.  Plain feasibility problems
+(bisection, incremental opening) stay in N, where Clarabel needs 1–2 fewer iterations.
+Every method takes and returns forces in N (``rho`` in N/rad).
+
+Two solvers
+-----------
+Trials and feasibility problems (``P = 0``; ``q = -e_t`` in a max-t trial) go to one
+persistent solver, the least-norm problem (``P = diag(2 weight)``) to another; re-solves only
+pass new numbers (:meth:`~forcedist.backends.base.PersistentSolver.update_values`: Clarabel
+updates them in place).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .backends import Backend, RawResult
+from .conic import Cone, ConicProgram, ProgramBuilder
+from .errors import InputError
+from .layout import Layout
+
+HALF_PI = 0.5 * math.pi
+T_FLOOR = 1.0
+"""Lower bound of the slack variable ``t`` [rad] (keeps the max-t program bounded below)."""
+
+
+@dataclass(frozen=True)
+class AtomCone:
+    """Cross-section of one atom's cone: ``kind`` ``soc`` (``g = ||M tau||``) or ``poly``
+    (``g = max_j M_j·tau``); ``tau_idx`` are the indices in ``x`` of ``tau``, ``fn_idx`` of
+    ``fn``; ``M`` has shape ``(r, len(tau_idx))``."""
+
+    kind: str
+    fn_idx: int
+    tau_idx: np.ndarray
+    M: np.ndarray
+
+    def gauge(self, x: np.ndarray) -> float:
+        """``g(tau)`` [N] of the atom in ``x``."""
+        tau = x[self.tau_idx]
+        if self.kind == "soc":
+            return float(np.linalg.norm(self.M @ tau))
+        return float(np.max(self.M @ tau))
+
+    def row_gauges(self, x: np.ndarray) -> np.ndarray:
+        """``g_r(tau)`` of every cone row (``soc``: one value) [N]."""
+        if self.kind == "soc":
+            return np.array([self.gauge(x)])
+        return self.M @ x[self.tau_idx]
+
+
+def _facets(k: int) -> np.ndarray:
+    phi = 2.0 * math.pi * (np.arange(k) + 0.5) / k
+    return np.column_stack([np.cos(phi), np.sin(phi)])
+
+
+def atom_cones(layout: Layout) -> list[AtomCone]:
+    """The cross-section of every atom's cone (exact or pyramid, see module docstring)."""
+    spec = layout.cone
+    out = []
+    for k, a in enumerate(layout.atoms):
+        o = int(layout.offsets[k])
+        soft = a.torsion is not None
+        tau = np.array([o, o + 1, o + 3] if soft else [o, o + 1])
+        twist = a.mu / a.torsion if soft else 0.0
+        if spec.type == "exact":
+            M = np.diag([1.0, 1.0, twist]) if soft else np.eye(2)
+            out.append(AtomCone("soc", o + 2, tau, M))
+            continue
+        c = _facets(spec.facets)
+        inner = spec.approximation == "inner"
+        if inner:
+            c = c / math.cos(math.pi / spec.facets)
+        if not soft:
+            M = c
+        elif inner:
+            M = np.vstack([np.column_stack([c, np.full(len(c), twist)]),
+                           np.column_stack([c, np.full(len(c), -twist)])])
+        else:
+            M = np.vstack([np.column_stack([c, np.zeros(len(c))]),
+                           [[0.0, 0.0, twist], [0.0, 0.0, -twist]]])
+        out.append(AtomCone("poly", o + 2, tau, M))
+    return out
+
+
+@dataclass
+class Opening:
+    """Rates and offsets of an opening: ``beta_i(s) = clip(alpha_i - offset_i - rate_i s)``.
+
+    Attributes
+    ----------
+    rate
+        ``p_i >= 0`` per contact [-] (0: the cone does not move with ``s``).
+    offset
+        ``c_i`` per contact [rad].
+    """
+
+    rate: np.ndarray
+    offset: np.ndarray
+
+    def s_max(self, alpha: np.ndarray) -> float:
+        """Largest meaningful level [rad]: the first moving cone closes there."""
+        moving = self.rate > 0
+        if not np.any(moving):
+            return math.inf
+        return float(np.min((alpha[moving] - self.offset[moving]) / self.rate[moving]))
+
+
+class OpeningProgram:
+    """The conic program of the cones opened to a level ``s``, assembled once.
+
+    Parameters
+    ----------
+    layout
+        Variable layout (``x`` first, then ``t``).
+    backend
+        Solver route; one persistent solver is kept for every solve.
+    opening
+        Rates and offsets per contact.
+    """
+
+    def __init__(self, layout: Layout, backend: Backend, opening: Opening) -> None:
+        self.layout = layout
+        self.backend = backend
+        self.opening = opening
+        self.alpha = np.array([c.alpha for c in layout.contacts])
+        self.s_max = opening.s_max(self.alpha)
+        self.cones = atom_cones(layout)
+        self.atom_contact = np.asarray(layout.atom_contact)
+        self.nv = layout.nx + 1
+        self.t_idx = layout.nx
+        self.solves = 0
+        self.solve_time_s = 0.0
+        self.scale = layout.load_scale()
+        self._assemble()
+        self._lp = None  # persistent solver of trials and feasibility problems
+        self._lp_max: bool | None = None  # whether its q is -e_t
+        self._qp = None  # persistent solver of the least-norm problem
+        self._beta_memo: tuple | None = None
+        self._row_memo: tuple | None = None
+
+    def set_layout(self, layout: Layout) -> None:
+        """Use the same contacts under another applied wrench (``layout.with_wrench``).
+
+        Only ``b`` of the equilibrium rows (the first six, ``G x = -w``) and the load scale
+        change; the assembled matrix and the persistent solver are kept.
+        """
+        if layout.G is not self.layout.G and not (
+                layout.G.shape == self.layout.G.shape and np.array_equal(layout.G, self.layout.G)):
+            raise InputError("layout", "set_layout needs the same contacts (build a new "
+                             "OpeningProgram)")
+        self.layout = layout
+        self.scale = layout.load_scale()
+        self._b[:6] = -np.asarray(layout.w, dtype=float)
+
+    def set_opening(self, opening: Opening) -> None:
+        """Use other rates and offsets (the program's structure does not change)."""
+        self.opening = opening
+        self.s_max = opening.s_max(self.alpha)
+
+    # ----- assembly -----------------------------------------------------------------------
+    def _assemble(self) -> None:
+        """Entries ``A[row, col] = base * factor[fac]`` with the factor vector ``[1,
+        sin(beta_k) (atoms), cos(beta_k) (atoms), rho_r (rows)]``, in CSC order."""
+        lay, nv, t = self.layout, self.nv, self.t_idx
+        builder = ProgramBuilder(nv)
+        lay.add_equilibrium(builder)
+        lay.add_bounds(builder)
+        lay.add_linear_constraints(builder)
+        S, static_b, static_cones = builder.stacked()
+        n_zero = sum(c.dim for c in static_cones if c.kind == "zero")
+        n_lin = S.shape[0]
+        sr, sc = np.nonzero(S)
+        rows, cols, base, fac = [sr], [sc], [S[sr, sc]], [np.zeros(len(sr), dtype=int)]
+
+        def put(r: np.ndarray, c: np.ndarray, v: np.ndarray, f: np.ndarray) -> None:
+            rows.append(np.asarray(r, dtype=int))
+            cols.append(np.asarray(c, dtype=int))
+            base.append(np.asarray(v, dtype=float))
+            fac.append(np.asarray(f, dtype=int))
+
+        cones = self.cones
+        n_atoms = len(cones)
+        SIN, COS, RHO = 1, 1 + n_atoms, 1 + 2 * n_atoms
+        fn_idx = np.array([c.fn_idx for c in cones], dtype=int)
+        # fn >= 0 per atom, then cap - t >= 0 and t + T_FLOOR >= 0
+        r = n_lin + np.arange(n_atoms)
+        put(r, fn_idx, -np.ones(n_atoms), np.zeros(n_atoms))
+        self._cap_row = n_lin + n_atoms
+        put([self._cap_row, self._cap_row + 1], [t, t], [1.0, -1.0], [0, 0])
+        r0 = self._cap_row + 2
+        b_extra = [np.zeros(n_atoms), [0.0, T_FLOOR]]
+        soc = cones and cones[0].kind == "soc"
+        row_atom, gm_rows = [], []
+        self.rho_rows: list[tuple[int, int]] = []  # (atom, row within it) per rho entry
+        cone_list = [Cone("zero", n_zero)]
+        n_rho = 0
+        if not soc:  # polyhedral rows (nonneg): -(fn sin - M tau cos - rho t) + s = 0
+            for k, cone in enumerate(cones):
+                for j, Mj in enumerate(cone.M):
+                    self.rho_rows.append((k, j))
+                    nz = np.flatnonzero(Mj)
+                    put(np.full(2 + len(nz), r0),
+                        np.concatenate([[cone.fn_idx, t], cone.tau_idx[nz]]),
+                        np.concatenate([[-1.0, 1.0], Mj[nz]]),
+                        np.concatenate([[SIN + k, RHO + n_rho], np.full(len(nz), COS + k)]))
+                    r0 += 1
+                    n_rho += 1
+                    row_atom.append(k)
+                    gm_rows.append((cone.tau_idx, Mj))
+            cone_list.append(Cone("nonneg", r0 - n_zero))
+        else:  # second-order cones: (fn sin - rho t, cos M tau) in SOC
+            cone_list.append(Cone("nonneg", r0 - n_zero))
+            for k, cone in enumerate(cones):
+                self.rho_rows.append((k, 0))
+                put([r0, r0], [cone.fn_idx, t], [-1.0, 1.0], [SIN + k, RHO + k])
+                nzr, nzc = np.nonzero(cone.M)
+                put(r0 + 1 + nzr, cone.tau_idx[nzc], -cone.M[nzr, nzc],
+                    np.full(len(nzr), COS + k))
+                cone_list.append(Cone("soc", 1 + cone.M.shape[0]))
+                r0 += 1 + cone.M.shape[0]
+                n_rho += 1
+                row_atom += [k] * cone.M.shape[0]
+                gm_rows += [(cone.tau_idx, Mi) for Mi in cone.M]
+        R, C = np.concatenate(rows), np.concatenate(cols)
+        order = np.lexsort((R, C))
+        self._rows, self._cols = R[order], C[order]
+        self._base = np.concatenate(base)[order]
+        self._fac = np.concatenate(fac)[order]
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(C, minlength=nv))])
+        self._m = r0
+        self._n_lin = n_lin  # rows whose b is a force [N, N·m]: divided by the scale
+        self._b = np.concatenate([static_b, *b_extra, np.zeros(r0 - n_lin - n_atoms - 2)])
+        self._cones = cone_list
+        self._factors = np.ones(RHO + n_rho)
+        self._n_atoms = n_atoms
+        self._soc = bool(soc)
+        # objective: q = -e_t (max-t trials) or 0; P = diag over x (zero but least-norm)
+        self._q_max = np.zeros(nv)
+        self._q_max[t] = -1.0
+        self._q_zero = np.zeros(nv)
+        self._P_norm = 2.0 * lay.weight_diagonal()
+        # stacked gauge rows: v = Gm @ x, every atom's rows contiguous
+        Gm = np.zeros((len(gm_rows), lay.nx))
+        for i, (idx, Mi) in enumerate(gm_rows):
+            Gm[i, idx] = Mi
+        self._Gm = Gm
+        self._row_atom = np.array(row_atom, dtype=int)
+        self._row_start = np.searchsorted(self._row_atom, np.arange(n_atoms))
+        self._fn_idx = fn_idx
+        self._atom_start = np.asarray(lay.offsets, dtype=int)
+
+    def betas(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Half-angles per atom at level ``s`` [rad] and whether each moves with ``s``
+        (the last level's arrays are kept: a trial asks for them several times; read-only)."""
+        op = self.opening
+        memo = self._beta_memo
+        if memo is not None and memo[0] == s and memo[1] is op:
+            return memo[2]
+        raw = (self.alpha - op.offset - op.rate * s)[self.atom_contact]
+        moving = (raw > 0.0) & (raw < HALF_PI) & (op.rate[self.atom_contact] > 0)
+        out = (np.clip(raw, 0.0, HALF_PI), moving)
+        self._beta_memo = (s, op, out)
+        return out
+
+    def _values(self, s: float, rho: np.ndarray | None, scaled: bool) -> np.ndarray:
+        """Nonzero values of ``A`` at level ``s`` with rates ``rho`` [N/rad] (CSC order)."""
+        beta, _ = self.betas(s)
+        f = self._factors
+        n = self._n_atoms
+        f[1 : 1 + n] = np.sin(beta)
+        f[1 + n : 1 + 2 * n] = np.cos(beta)
+        f[1 + 2 * n :] = 0.0 if rho is None else rho / (self.scale if scaled else 1.0)
+        return self._base * f[self._fac]
+
+    def _rhs(self, cap: float, scaled: bool) -> np.ndarray:
+        b = self._b.copy()
+        if scaled:
+            b[: self._n_lin] /= self.scale
+        b[self._cap_row] = cap
+        return b
+
+    def program(self, s: float, rho: np.ndarray | None = None, cap: float = 1.0,
+                maximise_t: bool = False, quadratic: bool = False) -> ConicProgram:
+        """The program at level ``s`` (see the module docstring for ``rho`` [N/rad] and
+        ``cap``); ``quadratic``: the least-norm objective.  Max-t and least-norm programs
+        are in forces divided by the load scale (see Units), feasibility ones in N."""
+        scaled = maximise_t or quadratic
+        A = sp.csc_matrix((self._values(s, rho, scaled), self._rows, self._indptr),
+                          shape=(self._m, self.nv))
+        nx = self.layout.nx
+        if quadratic:
+            P = sp.csc_matrix((self._P_norm.copy(), np.arange(nx),
+                               np.concatenate([np.arange(nx + 1), [nx]])),
+                              shape=(self.nv, self.nv))
+        else:
+            P = sp.csc_matrix((self.nv, self.nv))
+        q = (self._q_max if maximise_t else self._q_zero).copy()
+        return ConicProgram(P, q, A, self._rhs(cap, scaled), list(self._cones))
+
+    # ----- solving ------------------------------------------------------------------------
+    def solve(self, s: float, rho: np.ndarray | None = None, cap: float = 1.0,
+              maximise_t: bool = False, quadratic: bool = False) -> RawResult:
+        """Solve at level ``s`` with a persistent solver (arguments as :meth:`program`);
+        the answer's ``x`` is in N."""
+        scaled = maximise_t or quadratic
+        solver = self._qp if quadratic else self._lp
+        if solver is None:
+            solver = self.backend.persistent(self.program(s, rho, cap, maximise_t, quadratic))
+        else:
+            kwargs = {"A": self._values(s, rho, scaled), "b": self._rhs(cap, scaled)}
+            if not quadratic and maximise_t != self._lp_max:
+                kwargs["q"] = self._q_max if maximise_t else self._q_zero
+            solver.update_values(**kwargs)
+        if quadratic:
+            self._qp = solver
+        else:
+            self._lp, self._lp_max = solver, maximise_t
+        raw = solver.solve()
+        self.solves += 1
+        self.solve_time_s += raw.solve_time_s
+        if raw.x is not None and scaled:
+            raw.x = raw.x.copy()
+            raw.x[: self.layout.nx] *= self.scale
+        return raw
+
+    def least_norm(self, s: float) -> RawResult:
+        """Least ``Σ weight_i ||f_i||²`` among the distributions at level ``s``."""
+        return self.solve(s, quadratic=True)
+
+    def slope(self, raw: RawResult, s: float, x_ref: np.ndarray) -> float | None:
+        """``dT/dL`` at ``L = s`` of the max-t program just solved (``raw``, with the rates
+        of ``x_ref`` taken at ``L``), from its duals by the envelope theorem:
+        ``dT/dL = -zᵀ (dA/dL v - db/dL)`` [-]; ``None`` without duals."""
+        if raw.z is None or raw.x is None:
+            return None
+        beta, moving = self.betas(s)
+        p = self.opening.rate[self.atom_contact] * moving
+        n = self._n_atoms
+        df = np.zeros_like(self._factors)
+        df[1 : 1 + n] = -p * np.cos(beta)
+        df[1 + n : 1 + 2 * n] = p * np.sin(beta)
+        xr = x_ref[: self.layout.nx]
+        _, rows = self._row_values(xr)
+        k = slice(None) if self._soc else self._row_atom
+        sig = xr[self._fn_idx][k] * np.sin(beta[k]) - rows * np.cos(beta[k])
+        df[1 + 2 * n :] = p[k] ** 2 * sig / self.scale
+        v = raw.x.copy()
+        v[: self.layout.nx] /= self.scale  # the solved program's units
+        dA_v = float(np.dot(raw.z[self._rows] * v[self._cols], self._base * df[self._fac]))
+        capped = self.s_max - s > 0.0  # then cap = s_max - s + room: db/dL = -1
+        return -(dA_v + (raw.z[self._cap_row] if capped else 0.0))
+
+    # ----- measures of a distribution ------------------------------------------------------
+    def _row_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gauge of every atom and of every cone row (soc: one per atom) [N] (kept for the
+        last ``x``: a trial's verdict, level and next rates all need them)."""
+        memo = self._row_memo
+        if memo is not None and memo[0].shape == x.shape and np.array_equal(memo[0], x):
+            return memo[1]
+        v = self._Gm @ x
+        if self._soc:
+            g = np.sqrt(np.bincount(self._row_atom, v * v, minlength=self._n_atoms))
+            out = (g, g)
+        else:
+            out = (np.maximum.reduceat(v, self._row_start), v)
+        self._row_memo = (x.copy(), out)
+        return out
+
+    def atom_angles(self, x: np.ndarray) -> np.ndarray:
+        """Cone angle ``atan2(g, fn)`` of every atom [rad]; NaN for negligible forces."""
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
+        g, _ = self._row_values(x)
+        theta = np.arctan2(g, x[self._fn_idx])
+        size = np.sqrt(np.add.reduceat(x * x, self._atom_start))
+        theta[size <= 1e-9 * self.scale] = np.nan
+        return theta
+
+    def level_of(self, x: np.ndarray) -> float:
+        """Largest level ``s <= s_max`` whose opened cones contain ``x`` [rad]."""
+        theta = self.atom_angles(x)
+        op = self.opening
+        rate = op.rate[self.atom_contact]
+        room = (self.alpha - op.offset)[self.atom_contact] - theta
+        use = (rate > 0) & np.isfinite(theta)
+        if not np.any(use):
+            return self.s_max
+        return float(min(self.s_max, np.min(room[use] / rate[use])))
+
+    def contains(self, x: np.ndarray, s: float, tol: float) -> bool:
+        """Whether every atom of ``x`` lies in its cone of level ``s`` to ``tol`` [N]."""
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
+        beta, _ = self.betas(s)
+        fn = x[self._fn_idx]
+        if np.any(fn < -tol):
+            return False
+        g, _ = self._row_values(x)
+        slack = g * np.cos(beta) - fn * np.sin(beta)
+        return bool(np.all((slack <= tol) | (beta >= HALF_PI)))
+
+    def uniform_rho(self, s: float) -> np.ndarray:
+        """``rho_r = p_i * load scale / atoms`` on the moving rows (no iterate needed)."""
+        _, moving = self.betas(s)
+        unit = self.scale / max(self._n_atoms, 1)
+        per_atom = self.opening.rate[self.atom_contact] * unit * moving
+        return per_atom if self._soc else per_atom[self._row_atom]
+
+    def rho(self, x: np.ndarray, s: float) -> np.ndarray:
+        """``-d sigma_r / d s`` of every cone row at ``x`` and level ``s`` [N/rad]."""
+        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
+        beta, moving = self.betas(s)
+        _, rows = self._row_values(x)
+        rate = self.opening.rate[self.atom_contact] * moving
+        fn = x[self._fn_idx]
+        if self._soc:
+            return rate * (fn * np.cos(beta) + rows * np.sin(beta))
+        k = self._row_atom
+        return rate[k] * (fn[k] * np.cos(beta[k]) + rows * np.sin(beta[k]))
+
+    def least_squares_start(self, x0: np.ndarray | None = None
+                            ) -> tuple[float, np.ndarray] | None:
+        """The equilibrium nearest ``x0`` (default 0) in the weighted norm,
+        ``x = x0 - W⁻¹Gᵀ(GW⁻¹Gᵀ)⁻¹(G x0 + w)`` (cones and bounds ignored), with its level
+        [rad], if every atom pushes (``fn > 0``); else ``None``."""
+        lay = self.layout
+        GW = lay.G / lay.weight_diagonal()
+        x0 = np.zeros(lay.nx) if x0 is None else x0[: lay.nx]
+        try:
+            y = np.linalg.solve(GW @ lay.G.T, -(lay.G @ x0 + lay.w))
+        except np.linalg.LinAlgError:
+            return None
+        x = x0 + GW.T @ y
+        if np.any(x[self._fn_idx] <= 0.0):
+            return None
+        return self.level_of(x), x
