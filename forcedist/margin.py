@@ -148,8 +148,8 @@ class MaxMargin(Objective):
         """The opening program of ``layout``, assembled once, with its persistent solvers
         (kept by :class:`~forcedist.Distributor` across re-solves with other loads)."""
         prio = _priorities(layout, options.get("priority_mode", "weighted"))
-        return MarginState(OpeningProgram(layout, backend, Opening(prio, np.zeros(layout.n))),
-                           prio)
+        opening = Opening(prio, np.zeros(layout.n))
+        return MarginState(OpeningProgram(layout, backend, opening), prio, opening)
 
     def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any],
             state: MarginState | None = None) -> Outcome:
@@ -165,7 +165,7 @@ class MaxMargin(Objective):
         else:
             state.prog.set_layout(layout)
         prio, prog = state.prio, state.prog
-        prog.set_opening(Opening(prio, np.zeros(layout.n)))
+        prog.set_opening(state.opening)
         solves0, time0 = prog.solves, prog.solve_time_s
         warm = state.last if mode == "weighted" and algorithm == "fast" else None
         out = self._search(layout, prog, prio, mode, algorithm, param, warm)
@@ -230,6 +230,8 @@ class MarginState:
         The opening program, assembled once, with its persistent solvers.
     prio
         Priorities ``p_i`` per contact [-], shape ``(n,)``.
+    opening
+        The weighted opening ``beta_i = alpha_i - p_i s``.
     last
         ``(s*, x)`` of the last optimal weighted answer [rad, local coordinates], the warm
         start of the next fast search, or ``None``.
@@ -237,6 +239,7 @@ class MarginState:
 
     prog: OpeningProgram
     prio: np.ndarray
+    opening: Opening
     last: tuple[float, np.ndarray] | None = None
 
     def fits(self, layout: Layout, backend: Backend) -> bool:
@@ -263,9 +266,10 @@ def _least_norm(prog: OpeningProgram, prio: np.ndarray, levels: dict[int, float]
     reported) or the search's own distribution is returned (with a message)."""
     n = prog.layout.n
     delta = 1e-9 / max(1.0, float(prio.max())) if mode == "weighted" else LEX_FIX
+    weighted = Opening(prio, np.zeros(n))
     for drop in (delta, 10 * delta, 100 * delta):
         if mode == "weighted":
-            prog.set_opening(Opening(prio, np.zeros(n)))
+            prog.set_opening(weighted)
             s = levels[0] - drop
         else:
             prog.set_opening(Opening(np.zeros(n), np.array([levels[int(p)] - drop
@@ -291,49 +295,19 @@ def _lex_opening(prio: np.ndarray, lev: int, fixed: dict[int, float]) -> Opening
 
 
 def _polish(prog: OpeningProgram, x: np.ndarray, s: float) -> np.ndarray:
-    """Remove the solver's round-off from the cone constraints of level ``s``.
-
-    Atoms whose force is below ``1e-9`` of the load scale are noise (their angle is
-    meaningless) and become exact zeros (margin ``alpha``); an atom left outside its opened
-    cone by round-off has its tangential part scaled down radially onto the cone (a
-    change of the order of the solver tolerance, visible in ``Solution.residual``).
-    """
-    x = x.copy()
-    lay = prog.layout
-    tiny = 1e-9 * prog.scale
-    beta, _ = prog.betas(s)
-    for k, a in enumerate(lay.atoms):
-        o = lay.offsets[k]
-        cone = prog.cones[k]
-        if np.linalg.norm(x[o : o + a.size]) <= tiny:
-            x[o : o + a.size] = 0.0
-            continue
-        if beta[k] >= math.pi / 2:
-            continue
-        fn = x[cone.fn_idx]
-        if fn <= 0.0:
-            x[o : o + a.size] = 0.0
-            continue
-        g = cone.gauge(x)
-        limit = math.tan(beta[k]) * fn
-        if g > limit:
-            x[cone.tau_idx] *= limit / g
-    return x
+    """Remove the solver's round-off from the cone constraints of level ``s``
+    (:meth:`~forcedist.margin_program.OpeningProgram.project`)."""
+    return prog.project(x, s)
 
 
 def _binding(prog: OpeningProgram, x: np.ndarray, beta_bound: np.ndarray) -> list[str]:
     """Names of contacts with an atom within ``BIND_TOL`` of its cone of half-angle
     ``beta_bound`` [rad] (cones open beyond pi/2 never bind)."""
-    theta = prog.atom_angles(x)
-    names = []
-    lay = prog.layout
-    for i, c in enumerate(lay.contacts):
-        if beta_bound[i] >= math.pi / 2:
-            continue
-        atoms = [k for k, ci in enumerate(lay.atom_contact) if ci == i]
-        if any(np.isfinite(theta[k]) and theta[k] >= beta_bound[i] - BIND_TOL for k in atoms):
-            names.append(c.name)
-    return names
+    bound = beta_bound[prog.atom_contact]
+    with np.errstate(invalid="ignore"):  # NaN angles (negligible forces) never bind
+        binds = (prog.atom_angles(x) >= bound - BIND_TOL) & (bound < math.pi / 2)
+    hit = np.bincount(prog.atom_contact, binds, minlength=prog.layout.n) > 0
+    return [c.name for c, h in zip(prog.layout.contacts, hit, strict=True) if h]
 
 
 register(MaxMargin())

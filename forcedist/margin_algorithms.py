@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .backends import RawResult
-from .margin_program import OpeningProgram
+from .margin_program import Measure, OpeningProgram
 
 FEAS_TOL = 1e-9
 """Cone tolerance of a feasibility verdict, relative to the load scale [-]."""
@@ -137,6 +137,8 @@ class Trial(NamedTuple):
         The Newton step ``T(L) / -T'(L)`` [rad] (``t`` when the slope is unknown).
     x
         The trial's distribution (local coordinates, length ``nx``) or ``None``.
+    measure
+        Its :class:`~forcedist.margin_program.Measure` (``None`` with ``x``).
     raw
         The solver's answer.
     """
@@ -145,35 +147,40 @@ class Trial(NamedTuple):
     t: float
     step: float
     x: np.ndarray | None
+    measure: Measure | None
     raw: RawResult
 
 
-def _trial(prog: OpeningProgram, s: float, x_ref: np.ndarray | None) -> Trial:
-    """One max-t solve at level ``s`` with the rates of ``x_ref`` (uniform if ``None``)."""
-    rho = prog.uniform_rho(s) if x_ref is None else prog.rho(x_ref, s)
+def _trial(prog: OpeningProgram, s: float, ref: Measure | None) -> Trial:
+    """One max-t solve at level ``s`` with the rates of the distribution measured by ``ref``
+    (uniform if ``None``)."""
+    rho = prog.uniform_rho(s) if ref is None else prog.rho(ref, s)
     raw = prog.solve(s, rho=rho, cap=max(prog.s_max - s, 0.0) + T_ROOM, maximise_t=True)
     feas_tol = FEAS_TOL * prog.scale
     if raw.status == "optimal":
         t = float(raw.x[prog.t_idx])
-        x = raw.x[: prog.layout.nx].copy()
-        step = t
-        if x_ref is not None:
-            d = prog.slope(raw, s, x_ref)
-            if d is not None and SLOPE_RANGE[0] <= -d <= SLOPE_RANGE[1]:
-                step = t / -d
-        if prog.contains(x, s, feas_tol):  # (a tiny negative t is round-off then)
-            return Trial(True, max(t, 0.0), max(step, 0.0), x, raw)
+        x = raw.x[: prog.layout.nx]
+        m = prog.measure(x)
+        d = None if ref is None else prog.slope(raw, s, ref)
+        if d is not None and not SLOPE_RANGE[0] <= -d <= SLOPE_RANGE[1]:
+            d = None
+        step = t if d is None else t / -d
+        if prog.contains(m, s, feas_tol):  # (a tiny negative t is round-off then)
+            return Trial(True, max(t, 0.0), max(step, 0.0), x, m, raw)
         if t < 0.0 and _reliable(raw):
-            return Trial(False, t, step, x, raw)
+            return Trial(False, t, step, x, m, raw)
     elif raw.status == "infeasible":
-        return Trial(False, -math.inf, -math.inf, None, raw)
+        return Trial(False, -math.inf, -math.inf, None, None, raw)
     # undecided: ask the plain feasibility problem
     alt = prog.solve(s)
     if alt.status == "infeasible":
-        return Trial(False, -math.inf, -math.inf, None, alt)
-    if alt.status == "optimal" and prog.contains(alt.x, s, feas_tol):
-        return Trial(True, 0.0, 0.0, alt.x[: prog.layout.nx].copy(), alt)
-    return Trial(None, 0.0, 0.0, None, raw)
+        return Trial(False, -math.inf, -math.inf, None, None, alt)
+    if alt.status == "optimal":
+        x = alt.x[: prog.layout.nx]
+        m = prog.measure(x)
+        if prog.contains(m, s, feas_tol):
+            return Trial(True, 0.0, 0.0, x, m, alt)
+    return Trial(None, 0.0, 0.0, None, None, raw)
 
 
 def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 40,
@@ -210,28 +217,29 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
     feas_tol = FEAS_TOL * prog.scale
     lo, x_lo = -math.inf, None  # best level reached by a distribution found so far
     hi, hi_proven = prog.s_max, False
+    warm = start is not None
     if start is None:
         start = prog.least_squares_start()
     if start is not None:
-        trial, x_ref = min(max(float(start[0]), s_lo), prog.s_max), start[1]
+        trial, ref = min(max(float(start[0]), s_lo), prog.s_max), prog.measure(start[1])
     else:
-        trial, x_ref = s_lo, None
+        trial, ref = s_lo, None
     aim = 0.5 * tol
     aimed: float | None = None  # the estimate the last trial was aimed just above
     widths: list[float] = []
     for _ in range(max_iter):
-        uniform = x_ref is None
-        ok, t, step, x, raw = _trial(prog, trial, x_ref)
+        uniform = ref is None
+        ok, t, step, x, m, raw = _trial(prog, trial, ref)
         hist.append({"level": float(trial), "feasible": bool(ok)})
         if ok is None and trial <= s_lo and lo < s_lo:
             return LevelResult("solver_error", history=hist, message=raw.message)
-        if x is not None:
-            level = prog.level_of(x)
+        if m is not None:
+            level = prog.level_of(m)
             if ok:
                 level = max(level, trial)
-            if level > lo and level >= s_lo and (ok or prog.contains(x, level, feas_tol)):
+            if level > lo and level >= s_lo and (ok or prog.contains(m, level, feas_tol)):
                 lo, x_lo = level, x
-            x_ref = x
+            ref = m
         if not ok:  # infeasible, or undecided by the solver: within round-off of s*
             hi, hi_proven = min(hi, trial), True
             if trial <= s_lo and lo < s_lo:
@@ -257,8 +265,12 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
             guess = estimate + aim
         widths.append(hi - floor)
         slow = hi_proven and len(widths) > 2 and widths[-1] > 0.5 * widths[-3]
-        if lo < s_lo and not guess < hi:
-            guess, estimate = s_lo, None  # no distribution yet, the estimate is too high
+        if lo < s_lo and not s_lo < guess < hi:  # no distribution yet, no usable estimate
+            guess, estimate = s_lo, None
+            cold = prog.least_squares_start() if warm else None
+            warm = False  # a warm start that found nothing: the cold start instead
+            if cold is not None and s_lo < cold[0] < hi:
+                guess, ref = cold[0], prog.measure(cold[1])
         elif hi_proven and (slow or not floor < guess < hi):
             guess, estimate = 0.5 * (floor + hi), None  # Newton slow or outside: bisect
             widths.clear()

@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -132,6 +133,27 @@ def atom_cones(layout: Layout) -> list[AtomCone]:
     return out
 
 
+class Measure(NamedTuple):
+    """What the level searches need of one distribution (:meth:`OpeningProgram.measure`).
+
+    Attributes
+    ----------
+    g
+        Gauge ``g(tau)`` per atom [N], shape ``(atoms,)``.
+    rows
+        Gauge of every cone row [N] (``soc``: one per atom).
+    fn
+        Normal force per atom [N].
+    tiny
+        Atoms whose force is below ``1e-9`` of the load scale (their angle is meaningless).
+    """
+
+    g: np.ndarray
+    rows: np.ndarray
+    fn: np.ndarray
+    tiny: np.ndarray
+
+
 @dataclass
 class Opening:
     """Rates and offsets of an opening: ``beta_i(s) = clip(alpha_i - offset_i - rate_i s)``.
@@ -171,11 +193,10 @@ class OpeningProgram:
     def __init__(self, layout: Layout, backend: Backend, opening: Opening) -> None:
         self.layout = layout
         self.backend = backend
-        self.opening = opening
         self.alpha = np.array([c.alpha for c in layout.contacts])
-        self.s_max = opening.s_max(self.alpha)
         self.cones = atom_cones(layout)
         self.atom_contact = np.asarray(layout.atom_contact)
+        self.set_opening(opening)
         self.nv = layout.nx + 1
         self.t_idx = layout.nx
         self.solves = 0
@@ -186,7 +207,7 @@ class OpeningProgram:
         self._lp_max: bool | None = None  # whether its q is -e_t
         self._qp = None  # persistent solver of the least-norm problem
         self._beta_memo: tuple | None = None
-        self._row_memo: tuple | None = None
+        self._ls: tuple[np.ndarray, ...] | None = None  # W⁻¹Gᵀ, (GW⁻¹Gᵀ)⁻¹ (once)
 
     def set_layout(self, layout: Layout) -> None:
         """Use the same contacts under another applied wrench (``layout.with_wrench``).
@@ -204,8 +225,13 @@ class OpeningProgram:
 
     def set_opening(self, opening: Opening) -> None:
         """Use other rates and offsets (the program's structure does not change)."""
+        if opening is getattr(self, "opening", None):
+            return
         self.opening = opening
         self.s_max = opening.s_max(self.alpha)
+        self._rate = opening.rate[self.atom_contact]  # per atom
+        self._room0 = (self.alpha - opening.offset)[self.atom_contact]  # [rad]
+        self._rated = self._rate > 0
 
     # ----- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
@@ -298,27 +324,38 @@ class OpeningProgram:
         self._row_start = np.searchsorted(self._row_atom, np.arange(n_atoms))
         self._fn_idx = fn_idx
         self._atom_start = np.asarray(lay.offsets, dtype=int)
+        self._tau_flat = np.concatenate([c.tau_idx for c in cones]).astype(int)
+        self._tau_atom = np.repeat(np.arange(n_atoms), [len(c.tau_idx) for c in cones])
+        self._x_atom = np.repeat(np.arange(n_atoms), np.diff(np.append(self._atom_start,
+                                                                       lay.nx)))
 
     def betas(self, s: float) -> tuple[np.ndarray, np.ndarray]:
         """Half-angles per atom at level ``s`` [rad] and whether each moves with ``s``
         (the last level's arrays are kept: a trial asks for them several times; read-only)."""
+        return self._angles(s)[:2]
+
+    def _angles(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          np.ndarray]:
+        """``(beta, moving, sin beta, cos beta, rate * moving)`` per atom at level ``s``
+        (the last level's arrays are kept; read-only)."""
         op = self.opening
         memo = self._beta_memo
         if memo is not None and memo[0] == s and memo[1] is op:
             return memo[2]
-        raw = (self.alpha - op.offset - op.rate * s)[self.atom_contact]
-        moving = (raw > 0.0) & (raw < HALF_PI) & (op.rate[self.atom_contact] > 0)
-        out = (np.clip(raw, 0.0, HALF_PI), moving)
+        raw = self._room0 - self._rate * s
+        moving = (raw > 0.0) & (raw < HALF_PI) & self._rated
+        beta = raw.clip(0.0, HALF_PI)
+        out = (beta, moving, np.sin(beta), np.cos(beta), self._rate * moving)
         self._beta_memo = (s, op, out)
         return out
 
     def _values(self, s: float, rho: np.ndarray | None, scaled: bool) -> np.ndarray:
         """Nonzero values of ``A`` at level ``s`` with rates ``rho`` [N/rad] (CSC order)."""
-        beta, _ = self.betas(s)
+        _, _, sin, cos, _ = self._angles(s)
         f = self._factors
         n = self._n_atoms
-        f[1 : 1 + n] = np.sin(beta)
-        f[1 + n : 1 + 2 * n] = np.cos(beta)
+        f[1 : 1 + n] = sin
+        f[1 + n : 1 + 2 * n] = cos
         f[1 + 2 * n :] = 0.0 if rho is None else rho / (self.scale if scaled else 1.0)
         return self._base * f[self._fac]
 
@@ -377,22 +414,20 @@ class OpeningProgram:
         """Least ``Σ weight_i ||f_i||²`` among the distributions at level ``s``."""
         return self.solve(s, quadratic=True)
 
-    def slope(self, raw: RawResult, s: float, x_ref: np.ndarray) -> float | None:
+    def slope(self, raw: RawResult, s: float, ref: np.ndarray | Measure) -> float | None:
         """``dT/dL`` at ``L = s`` of the max-t program just solved (``raw``, with the rates
-        of ``x_ref`` taken at ``L``), from its duals by the envelope theorem:
+        of the distribution ``ref`` taken at ``L``), from its duals by the envelope theorem:
         ``dT/dL = -zᵀ (dA/dL v - db/dL)`` [-]; ``None`` without duals."""
         if raw.z is None or raw.x is None:
             return None
-        beta, moving = self.betas(s)
-        p = self.opening.rate[self.atom_contact] * moving
+        m = ref if isinstance(ref, Measure) else self.measure(ref)
+        _, _, sin, cos, p = self._angles(s)
         n = self._n_atoms
         df = np.zeros_like(self._factors)
-        df[1 : 1 + n] = -p * np.cos(beta)
-        df[1 + n : 1 + 2 * n] = p * np.sin(beta)
-        xr = x_ref[: self.layout.nx]
-        _, rows = self._row_values(xr)
+        df[1 : 1 + n] = -p * cos
+        df[1 + n : 1 + 2 * n] = p * sin
         k = slice(None) if self._soc else self._row_atom
-        sig = xr[self._fn_idx][k] * np.sin(beta[k]) - rows * np.cos(beta[k])
+        sig = m.fn[k] * sin[k] - m.rows * cos[k]
         df[1 + 2 * n :] = p[k] ** 2 * sig / self.scale
         v = raw.x.copy()
         v[: self.layout.nx] /= self.scale  # the solved program's units
@@ -401,70 +436,80 @@ class OpeningProgram:
         return -(dA_v + (raw.z[self._cap_row] if capped else 0.0))
 
     # ----- measures of a distribution ------------------------------------------------------
-    def _row_values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gauge of every atom and of every cone row (soc: one per atom) [N] (kept for the
-        last ``x``: a trial's verdict, level and next rates all need them)."""
-        memo = self._row_memo
-        if memo is not None and memo[0].shape == x.shape and np.array_equal(memo[0], x):
-            return memo[1]
+    def measure(self, x: np.ndarray) -> Measure:
+        """Gauges, normal forces and negligible atoms of the distribution ``x`` [N] (every
+        verdict, level and rate of a trial is computed from this one pass over ``x``)."""
+        x = x[: self.layout.nx]
         v = self._Gm @ x
         if self._soc:
             g = np.sqrt(np.bincount(self._row_atom, v * v, minlength=self._n_atoms))
-            out = (g, g)
+            rows = g
         else:
-            out = (np.maximum.reduceat(v, self._row_start), v)
-        self._row_memo = (x.copy(), out)
-        return out
+            g, rows = np.maximum.reduceat(v, self._row_start), v
+        tiny = np.add.reduceat(x * x, self._atom_start) <= (1e-9 * self.scale) ** 2
+        return Measure(g, rows, x[self._fn_idx], tiny)
 
     def atom_angles(self, x: np.ndarray) -> np.ndarray:
         """Cone angle ``atan2(g, fn)`` of every atom [rad]; NaN for negligible forces."""
-        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
-        g, _ = self._row_values(x)
-        theta = np.arctan2(g, x[self._fn_idx])
-        size = np.sqrt(np.add.reduceat(x * x, self._atom_start))
-        theta[size <= 1e-9 * self.scale] = np.nan
+        m = self.measure(x)
+        theta = np.arctan2(m.g, m.fn)
+        theta[m.tiny] = np.nan
         return theta
 
-    def level_of(self, x: np.ndarray) -> float:
+    def level_of(self, x: np.ndarray | Measure) -> float:
         """Largest level ``s <= s_max`` whose opened cones contain ``x`` [rad]."""
-        theta = self.atom_angles(x)
-        op = self.opening
-        rate = op.rate[self.atom_contact]
-        room = (self.alpha - op.offset)[self.atom_contact] - theta
-        use = (rate > 0) & np.isfinite(theta)
-        if not np.any(use):
+        m = x if isinstance(x, Measure) else self.measure(x)
+        use = self._rated & ~m.tiny
+        if not use.any():
             return self.s_max
-        return float(min(self.s_max, np.min(room[use] / rate[use])))
+        room = self._room0[use] - np.arctan2(m.g[use], m.fn[use])
+        return min(self.s_max, float((room / self._rate[use]).min()))
 
-    def contains(self, x: np.ndarray, s: float, tol: float) -> bool:
+    def contains(self, x: np.ndarray | Measure, s: float, tol: float) -> bool:
         """Whether every atom of ``x`` lies in its cone of level ``s`` to ``tol`` [N]."""
-        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
-        beta, _ = self.betas(s)
-        fn = x[self._fn_idx]
-        if np.any(fn < -tol):
+        m = x if isinstance(x, Measure) else self.measure(x)
+        beta, _, sin, cos, _ = self._angles(s)
+        if (m.fn < -tol).any():
             return False
-        g, _ = self._row_values(x)
-        slack = g * np.cos(beta) - fn * np.sin(beta)
-        return bool(np.all((slack <= tol) | (beta >= HALF_PI)))
+        return bool(((m.g * cos - m.fn * sin <= tol) | (beta >= HALF_PI)).all())
 
     def uniform_rho(self, s: float) -> np.ndarray:
         """``rho_r = p_i * load scale / atoms`` on the moving rows (no iterate needed)."""
-        _, moving = self.betas(s)
-        unit = self.scale / max(self._n_atoms, 1)
-        per_atom = self.opening.rate[self.atom_contact] * unit * moving
+        per_atom = self._angles(s)[4] * (self.scale / max(self._n_atoms, 1))
         return per_atom if self._soc else per_atom[self._row_atom]
 
-    def rho(self, x: np.ndarray, s: float) -> np.ndarray:
+    def rho(self, x: np.ndarray | Measure, s: float) -> np.ndarray:
         """``-d sigma_r / d s`` of every cone row at ``x`` and level ``s`` [N/rad]."""
-        x = x if len(x) == self.layout.nx else x[: self.layout.nx]
-        beta, moving = self.betas(s)
-        _, rows = self._row_values(x)
-        rate = self.opening.rate[self.atom_contact] * moving
-        fn = x[self._fn_idx]
+        m = x if isinstance(x, Measure) else self.measure(x)
+        _, _, sin, cos, rate = self._angles(s)
         if self._soc:
-            return rate * (fn * np.cos(beta) + rows * np.sin(beta))
+            return rate * (m.fn * cos + m.rows * sin)
         k = self._row_atom
-        return rate[k] * (fn[k] * np.cos(beta[k]) + rows * np.sin(beta[k]))
+        return rate[k] * (m.fn[k] * cos[k] + m.rows * sin[k])
+
+    def project(self, x: np.ndarray, s: float) -> np.ndarray:
+        """``x`` [N] with the solver's round-off removed from the cones of level ``s``.
+
+        Atoms whose force is below ``1e-9`` of the load scale are noise (their angle is
+        meaningless) and become exact zeros (margin ``alpha``), as do atoms pulling
+        (``fn <= 0``) in a cone narrower than the half-space; an atom left outside its opened
+        cone by round-off has its tangential part scaled down radially onto the cone (a
+        change of the order of the solver tolerance, visible in ``Solution.residual``).
+        """
+        x = x[: self.layout.nx].copy()
+        m = self.measure(x)
+        beta, _, sin, cos, _ = self._angles(s)
+        narrow = beta < HALF_PI
+        zero = m.tiny | (narrow & (m.fn <= 0.0))
+        limit = np.where(narrow, sin, 1.0) * m.fn
+        over = narrow & ~zero & (m.g * cos > limit)
+        if over.any():
+            factor = np.ones(self._n_atoms)
+            factor[over] = limit[over] / (m.g[over] * cos[over])
+            x[self._tau_flat] *= factor[self._tau_atom]
+        if zero.any():
+            x[zero[self._x_atom]] = 0.0
+        return x
 
     def least_squares_start(self, x0: np.ndarray | None = None
                             ) -> tuple[float, np.ndarray] | None:
@@ -472,13 +517,19 @@ class OpeningProgram:
         ``x = x0 - W⁻¹Gᵀ(GW⁻¹Gᵀ)⁻¹(G x0 + w)`` (cones and bounds ignored), with its level
         [rad], if every atom pushes (``fn > 0``); else ``None``."""
         lay = self.layout
-        GW = lay.G / lay.weight_diagonal()
-        x0 = np.zeros(lay.nx) if x0 is None else x0[: lay.nx]
-        try:
-            y = np.linalg.solve(GW @ lay.G.T, -(lay.G @ x0 + lay.w))
-        except np.linalg.LinAlgError:
+        if self._ls is None:
+            GW = lay.G / lay.weight_diagonal()
+            try:
+                self._ls = (GW.T, np.linalg.inv(GW @ lay.G.T))
+            except np.linalg.LinAlgError:
+                self._ls = ()
+        if not self._ls:
             return None
-        x = x0 + GW.T @ y
-        if np.any(x[self._fn_idx] <= 0.0):
+        GWt, inv = self._ls
+        r = lay.w if x0 is None else lay.G @ x0[: lay.nx] + lay.w
+        x = -(GWt @ (inv @ r))
+        if x0 is not None:
+            x += x0[: lay.nx]
+        if (x[self._fn_idx] <= 0.0).any():
             return None
         return self.level_of(x), x

@@ -126,7 +126,9 @@ class ClarabelPersistent(PersistentSolver):
             self._solver.update(**kwargs)
 
     def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
-        kwargs = {k: np.array(val, dtype=float) for k, val in
+        """As :meth:`PersistentSolver.update_values`; the arrays are kept (for
+        :attr:`program`) without a copy, so the caller passes fresh ones."""
+        kwargs = {k: np.asarray(val, dtype=float) for k, val in
                   (("A", A), ("b", b), ("q", q), ("P", P)) if val is not None}
         if kwargs:
             self._solver.update(**kwargs)
