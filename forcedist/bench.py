@@ -64,6 +64,25 @@ def time_calls(fn: Callable[[], object], repeat: int, warmup: int = 3) -> np.nda
     return out
 
 
+def time_interleaved(fns: dict[str, Callable[[], object]], repeat: int, warmup: int = 3
+                     ) -> dict[str, np.ndarray]:
+    """Wall times [s] of ``repeat`` calls of each function, taken in rounds (one call of
+    each per round, the order rotating), so that a machine whose speed drifts during the
+    run slows every method alike and their ratios stay fair."""
+    names = list(fns)
+    for _ in range(warmup):
+        for name in names:
+            fns[name]()
+    out = {name: np.empty(repeat) for name in names}
+    for i in range(repeat):
+        k = i % len(names)
+        for name in names[k:] + names[:k]:
+            t0 = time.perf_counter()
+            fns[name]()
+            out[name][i] = time.perf_counter() - t0
+    return out
+
+
 def row(case: str, method: str, times: np.ndarray, **kw) -> BenchRow:
     """A :class:`BenchRow` from measured times."""
     return BenchRow(case, method, float(np.median(times)), float(np.percentile(times, 99)),

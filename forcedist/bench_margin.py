@@ -2,7 +2,9 @@
 on the same problem (target <= 6x) and against bisection to 1e-9 (target >= 5x faster).
 
 Two routes, each timing all three methods the same way, on the same sequence of 20 loads
-(the problem's wrench perturbed by a few % of the load, visited in turn):
+(the problem's wrench perturbed by a few % of the load, visited in turn).  The methods are
+timed in interleaved rounds (one call of each per round), so that a drift in the machine's
+speed during the run does not bias their ratios:
 
 ``Distributor``
     One :class:`forcedist.Distributor` per method, re-solved with the changing load (what
@@ -22,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from .backends import get_backend
-from .bench import PROBLEMS, BenchRow, register_case, row, time_calls, with_ratios
+from .bench import PROBLEMS, BenchRow, register_case, row, time_interleaved, with_ratios
 from .distributor import Distributor
 from .io import load_problem
 from .layout import Layout
@@ -62,25 +64,29 @@ def _cycler(items: list):
 
 
 def _route_rows(case: str, label: str, make_call, repeat: int) -> list[BenchRow]:
-    """min_norm, fast, bisection and fast-vs-bisection rows of one route.
+    """min_norm, fast, bisection and fast-vs-bisection rows of one route, timed in
+    interleaved rounds (:func:`forcedist.bench.time_interleaved`).
 
     ``make_call(objective, options, solves)`` returns a no-argument callable that solves the
     next load and appends ``Solution.info["solves"]`` to ``solves``.
     """
     counts: dict[str, list[int]] = {"fast": [], "bisection": []}
-    t_norm = time_calls(make_call("min_norm", {}, []), repeat)
-    t_fast = time_calls(make_call("max_margin", {}, counts["fast"]), repeat)
-    t_bis = time_calls(make_call("max_margin", BISECTION, counts["bisection"]),
-                       max(10, repeat // 4))
+    times = time_interleaved({
+        "min_norm": make_call("min_norm", {}, []),
+        "fast": make_call("max_margin", {}, counts["fast"]),
+        "bisection": make_call("max_margin", BISECTION, counts["bisection"]),
+    }, repeat)
     base, name_fast = f"{label} min_norm", f"{label} max_margin fast"
     name_bis = f"{label} max_margin bisection tol=1e-9"
     rows = [
-        row(case, base, t_norm),
-        row(case, name_fast, t_fast, notes={"solves_median": float(np.median(counts["fast"]))}),
-        row(case, name_bis, t_bis,
+        row(case, base, times["min_norm"]),
+        row(case, name_fast, times["fast"],
+            notes={"solves_median": float(np.median(counts["fast"]))}),
+        row(case, name_bis, times["bisection"],
             notes={"solves_median": float(np.median(counts["bisection"]))}),
     ]
     rows = with_ratios(rows, base, {name_fast: "<= 6x"})
+    t_fast, t_bis = times["fast"], times["bisection"]
     speed = row(case, f"{label} fast (vs bisection)", t_fast,
                 notes={"speedup": float(np.median(t_bis) / np.median(t_fast))})
     speed.ratio_to = name_bis
@@ -126,10 +132,11 @@ def margin_case(file: str, repeat: int) -> list[BenchRow]:
         np.array([c.priority for c in p.contacts]), np.zeros(len(p.contacts))))
         for p in problems]
     nxt_f, nxt_b = _cycler(progs), _cycler(progs)
-    s_fast = time_calls(lambda: fast(nxt_f(), 0.0), repeat)
-    s_bis = time_calls(lambda: bisection(nxt_b(), 0.0, 1e-9), max(10, repeat // 4))
-    search = [row(case, "level search only: bisection 1e-9", s_bis),
-              row(case, "level search only: fast (cold)", s_fast)]
+    search_times = time_interleaved({"fast": lambda: fast(nxt_f(), 0.0),
+                                     "bisection": lambda: bisection(nxt_b(), 0.0, 1e-9)},
+                                    repeat)
+    search = [row(case, "level search only: bisection 1e-9", search_times["bisection"]),
+              row(case, "level search only: fast (cold)", search_times["fast"])]
     search = with_ratios(search, "level search only: bisection 1e-9",
                          {"level search only: fast (cold)": "<= 0.2x"})
     return [*rows, *search]

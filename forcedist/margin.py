@@ -116,7 +116,7 @@ from . import _validate as v
 from .backends import Backend
 from .errors import InputError
 from .layout import Layout
-from .margin_algorithms import ALGORITHMS, LevelResult, fast
+from .margin_algorithms import ALGORITHMS, FEAS_TOL, LevelResult, fast
 from .margin_program import Opening, OpeningProgram
 from .objectives import Objective, Outcome, register
 
@@ -168,15 +168,15 @@ class MaxMargin(Objective):
         prog.set_opening(state.opening)
         solves0, time0 = prog.solves, prog.solve_time_s
         warm = state.last if mode == "weighted" and algorithm == "fast" else None
-        out = self._search(layout, prog, prio, mode, algorithm, param, warm)
+        out = self._search(layout, prog, prio, mode, algorithm, param, warm, state.opening)
         out.solves, out.solve_time_s = prog.solves - solves0, prog.solve_time_s - time0
         if out.status == "optimal" and out.x is not None and mode == "weighted":
             state.last = (float(out.values["margin_level"]), out.x)
         return out
 
     def _search(self, layout: Layout, prog: OpeningProgram, prio: np.ndarray, mode: str,
-                algorithm: str, param: float, warm: tuple[float, np.ndarray] | None
-                ) -> Outcome:
+                algorithm: str, param: float, warm: tuple[float, np.ndarray] | None,
+                weighted: Opening) -> Outcome:
         out = Outcome("optimal", None)
         history: list[dict] = []
         out.values["history"] = history
@@ -186,7 +186,8 @@ class MaxMargin(Objective):
             if mode == "lexicographic":
                 prog.set_opening(_lex_opening(prio, lev, levels))
             if mode == "weighted" and algorithm == "fast":
-                res: LevelResult = fast(prog, 0.0, param, start=warm)
+                res: LevelResult = fast(prog, 0.0, param, start=warm,
+                                        finish=lambda s: _finish(prog, s))
             else:
                 res = ALGORITHMS[algorithm](prog, 0.0, param)
             history.extend({**h, "stage": lev} if mode == "lexicographic" else h
@@ -198,20 +199,22 @@ class MaxMargin(Objective):
             if res.level is None:  # a later stage is feasible at 0 up to round-off
                 out.message = f"level {lev}: search found no level above 0 ({res.status})"
             levels[lev] = 0.0 if res.level is None else float(res.level)
-        x, levels = _least_norm(prog, prio, levels, mode, res.x, out)
+        if res.finished:  # the least-norm solve closed the search
+            x = _polish(prog, res.x, levels[0])
+        else:
+            x, levels = _least_norm(prog, prio, levels, mode, res.x, out, weighted)
         s_star = levels[stages[0]]
         out.values["margin_level"] = s_star
         out.values["algorithm"] = algorithm
-        if float(np.max(np.abs(layout.aggregate(x).forces))) > 1e6 * layout.load_scale():
+        if float(np.abs(x).max()) > 1e6 * prog.scale:
             out.status = "unbounded"
             out.message = (f"the level s* = {s_star:.6g} rad is approached only as internal "
                            "forces grow without bound; add fn_max bounds")
             return out
         out.x = x
-        alpha = np.array([c.alpha for c in layout.contacts])
         bound = prio * s_star if mode == "weighted" else np.array(
             [levels[int(p)] for p in prio])
-        binding = _binding(prog, x, alpha - bound)
+        binding = _binding(prog, x, prog.alpha - bound)
         out.values["binding"] = binding
         extra: dict[str, Any] = {"binding": binding}
         if mode == "lexicographic":
@@ -260,13 +263,13 @@ def _priorities(layout: Layout, mode: str) -> np.ndarray:
 
 
 def _least_norm(prog: OpeningProgram, prio: np.ndarray, levels: dict[int, float], mode: str,
-                fallback: np.ndarray, out: Outcome) -> tuple[np.ndarray, dict[int, float]]:
+                fallback: np.ndarray, out: Outcome, weighted: Opening
+                ) -> tuple[np.ndarray, dict[int, float]]:
     """Least-norm distribution at the found level(s), just below them so that the program
     keeps an interior; if the solver fails there, the level is lowered (at most 1e-7 rad,
     reported) or the search's own distribution is returned (with a message)."""
     n = prog.layout.n
     delta = 1e-9 / max(1.0, float(prio.max())) if mode == "weighted" else LEX_FIX
-    weighted = Opening(prio, np.zeros(n))
     for drop in (delta, 10 * delta, 100 * delta):
         if mode == "weighted":
             prog.set_opening(weighted)
@@ -284,6 +287,15 @@ def _least_norm(prog: OpeningProgram, prio: np.ndarray, levels: dict[int, float]
     out.message = (out.message + "; " if out.message else "") + (
         "least-norm solve at s* failed; returning the level search's distribution")
     return _polish(prog, fallback, s), levels
+
+
+def _finish(prog: OpeningProgram, s: float) -> np.ndarray | None:
+    """The least-norm distribution at level ``s`` if the solver returns one in the cones of
+    ``s`` (to the verdicts' tolerance), else ``None`` (the fast method's ``finish``)."""
+    raw = prog.least_norm(s)
+    if raw.status == "optimal" and prog.contains(raw.x, s, FEAS_TOL * prog.scale):
+        return raw.x[: prog.layout.nx]
+    return None
 
 
 def _lex_opening(prio: np.ndarray, lev: int, fixed: dict[int, float]) -> Opening:

@@ -48,6 +48,8 @@ class LevelResult:
     x: np.ndarray | None = None
     history: list[dict] = field(default_factory=list)
     message: str = ""
+    finished: bool = False
+    """``x`` came from the ``finish`` callback of :func:`fast` (the final program)."""
 
 
 def _feasible(prog: OpeningProgram, s: float, history: list[dict]) -> tuple[bool | None, RawResult]:
@@ -139,6 +141,9 @@ class Trial(NamedTuple):
         The trial's distribution (local coordinates, length ``nx``) or ``None``.
     measure
         Its :class:`~forcedist.margin_program.Measure` (``None`` with ``x``).
+    level
+        The level ``x`` reaches [rad] (``-inf`` without ``x``; the trial level if ``x`` is
+        only in its cones to the verdict's tolerance).
     raw
         The solver's answer.
     """
@@ -148,6 +153,7 @@ class Trial(NamedTuple):
     step: float
     x: np.ndarray | None
     measure: Measure | None
+    level: float
     raw: RawResult
 
 
@@ -165,26 +171,29 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None) -> Trial:
         if d is not None and not SLOPE_RANGE[0] <= -d <= SLOPE_RANGE[1]:
             d = None
         step = t if d is None else t / -d
-        if prog.contains(m, s, feas_tol):  # (a tiny negative t is round-off then)
-            return Trial(True, max(t, 0.0), max(step, 0.0), x, m, raw)
+        level = prog.level_of(m)
+        if level >= s or prog.contains(m, s, feas_tol):  # (tiny negative t: round-off)
+            return Trial(True, max(t, 0.0), max(step, 0.0), x, m, max(level, s), raw)
         if t < 0.0 and _reliable(raw):
-            return Trial(False, t, step, x, m, raw)
+            return Trial(False, t, step, x, m, level, raw)
     elif raw.status == "infeasible":
-        return Trial(False, -math.inf, -math.inf, None, None, raw)
+        return Trial(False, -math.inf, -math.inf, None, None, -math.inf, raw)
     # undecided: ask the plain feasibility problem
     alt = prog.solve(s)
     if alt.status == "infeasible":
-        return Trial(False, -math.inf, -math.inf, None, None, alt)
+        return Trial(False, -math.inf, -math.inf, None, None, -math.inf, alt)
     if alt.status == "optimal":
         x = alt.x[: prog.layout.nx]
         m = prog.measure(x)
-        if prog.contains(m, s, feas_tol):
-            return Trial(True, 0.0, 0.0, x, m, alt)
-    return Trial(None, 0.0, 0.0, None, None, raw)
+        level = prog.level_of(m)
+        if level >= s or prog.contains(m, s, feas_tol):
+            return Trial(True, 0.0, 0.0, x, m, max(level, s), alt)
+    return Trial(None, 0.0, 0.0, None, None, -math.inf, raw)
 
 
 def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 40,
-         start: tuple[float, np.ndarray] | None = None) -> LevelResult:
+         start: tuple[float, np.ndarray] | None = None,
+         finish: Callable[[float], np.ndarray | None] | None = None) -> LevelResult:
     """Safeguarded Newton iteration on the level (see :mod:`forcedist.margin`).
 
     Each trial solves, at a level ``L``, ``max t`` subject to ``sigma_r(x; L) >= rho_r t``
@@ -212,6 +221,12 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
     its rates (:meth:`~forcedist.margin_program.OpeningProgram.least_squares_start`), or
     at ``s_lo`` with uniform rates if some atom of that equilibrium pulls.  Every verdict is
     the exact oracle's, so the proven bracket and the answer do not depend on the start.
+
+    ``finish(level)`` (optional) solves the caller's final program at ``level`` and returns
+    its distribution if that lies in the cones of ``level`` (to the verdict's tolerance),
+    else ``None``.  When an aimed trial was just too high and its distribution does not
+    close the bracket, ``finish`` is asked first at ``tol/2`` below the estimate: its answer
+    then proves the lower end and is returned (``finished``), saving the separate trial.
     """
     hist: list[dict] = []
     feas_tol = FEAS_TOL * prog.scale
@@ -229,15 +244,15 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
     widths: list[float] = []
     for _ in range(max_iter):
         uniform = ref is None
-        ok, t, step, x, m, raw = _trial(prog, trial, ref)
+        ok, t, step, x, m, level, raw = _trial(prog, trial, ref)
         hist.append({"level": float(trial), "feasible": bool(ok)})
         if ok is None and trial <= s_lo and lo < s_lo:
             return LevelResult("solver_error", history=hist, message=raw.message)
         if m is not None:
-            level = prog.level_of(m)
-            if ok:
-                level = max(level, trial)
-            if level > lo and level >= s_lo and (ok or prog.contains(m, level, feas_tol)):
+            # a distribution off its trial's cones reaches level_of exactly, but a contact
+            # that does not open (rate 0) is only held by the solver: check it
+            if level > lo and level >= s_lo and (ok or prog.all_open or prog.contains(
+                    m, level, feas_tol)):
                 lo, x_lo = level, x
             ref = m
         if not ok:  # infeasible, or undecided by the solver: within round-off of s*
@@ -253,6 +268,11 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
         if not ok and aimed is not None and floor < aimed - aim and (
                 not math.isfinite(t) or trial + step >= aimed - tol):
             guess = aimed - aim  # the aimed trial was just too high: just below the estimate
+            if finish is not None and hi - guess <= tol * (1.0 + 1e-6):
+                xf = finish(guess)
+                hist.append({"level": float(guess), "feasible": xf is not None})
+                if xf is not None:
+                    return LevelResult("optimal", guess, xf, hist, finished=True)
         elif ok is None or not math.isfinite(t):
             guess = -math.inf
         elif ok and (uniform or trial + step <= floor + GAIN_TOL):

@@ -232,6 +232,7 @@ class OpeningProgram:
         self._rate = opening.rate[self.atom_contact]  # per atom
         self._room0 = (self.alpha - opening.offset)[self.atom_contact]  # [rad]
         self._rated = self._rate > 0
+        self.all_open = bool(self._rated.all())  # every cone moves with s
 
     # ----- assembly -----------------------------------------------------------------------
     def _assemble(self) -> None:
@@ -423,17 +424,16 @@ class OpeningProgram:
         m = ref if isinstance(ref, Measure) else self.measure(ref)
         _, _, sin, cos, p = self._angles(s)
         n = self._n_atoms
-        df = np.zeros_like(self._factors)
-        df[1 : 1 + n] = -p * cos
-        df[1 + n : 1 + 2 * n] = p * sin
+        # sums of z_row A_row,col x_col per factor: the sin/cos entries act on forces [N]
+        # (1/scale in the solved units), the rho entries on t
+        agg = np.bincount(self._fac, raw.z[self._rows] * self._base * raw.x[self._cols],
+                          minlength=len(self._factors))
         k = slice(None) if self._soc else self._row_atom
-        sig = m.fn[k] * sin[k] - m.rows * cos[k]
-        df[1 + 2 * n :] = p[k] ** 2 * sig / self.scale
-        v = raw.x.copy()
-        v[: self.layout.nx] /= self.scale  # the solved program's units
-        dA_v = float(np.dot(raw.z[self._rows] * v[self._cols], self._base * df[self._fac]))
+        sig = m.fn[k] * sin[k] - m.rows * cos[k]  # sigma_r of the reference [N]
+        dA_v = (agg[1 + n : 1 + 2 * n] @ (p * sin) - agg[1 : 1 + n] @ (p * cos)
+                + agg[1 + 2 * n :] @ (p[k] ** 2 * sig)) / self.scale
         capped = self.s_max - s > 0.0  # then cap = s_max - s + room: db/dL = -1
-        return -(dA_v + (raw.z[self._cap_row] if capped else 0.0))
+        return -(float(dA_v) + (raw.z[self._cap_row] if capped else 0.0))
 
     # ----- measures of a distribution ------------------------------------------------------
     def measure(self, x: np.ndarray) -> Measure:

@@ -360,9 +360,10 @@ def test_distributor_resolves_match_fresh_bisection(name):
         assert abs(sol.margin_level - ref.margin_level) <= 1e-6
         assert np.all(sol.margins >= prio * sol.margin_level - 1e-7)
         assert wrench_residual(fresh_problem, sol) <= 1e-6 * float(np.linalg.norm(w))
-        # this call's solves only: a trial is 1-2 solves, the least-norm solve 1-3
+        # this call's solves only: a level verdict is 1-2 solves, the least-norm solve 0-3
+        # (none when it closed the search as its last verdict)
         trials = len(sol.info["history"])
-        assert trials + 1 <= sol.info["solves"] <= 2 * trials + 3
+        assert trials <= sol.info["solves"] <= 2 * trials + 3
     assert dist._state.prog is prog  # the program was assembled once
     # moved contacts: a new opening program for the new layout
     positions = np.array([c.position for c in problem.contacts]) + 1e-3
