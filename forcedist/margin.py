@@ -11,8 +11,10 @@ i.e. every cone is opened to the half-angle ``beta_i(s) = alpha_i - p_i s`` (cli
 ``[0, pi/2]``: closed to the normal ray, or a half-space).  The feasible sets ``F(s)`` shrink
 as ``s`` grows, so ``s* = max{s : F(s) != {}}`` is the first level at which the opening
 cones admit a distribution.  ``s* <= s_max = min_i alpha_i / p_i`` (a cone closed to its
-normal).  The returned forces are the least ``Σ weight_i ||f_i||²`` among ``F(s*)`` (solved
-at ``s* - 1e-9 / max(1, p_max)`` so that the program keeps an interior): unique.
+normal).  The returned forces are the least ``Σ weight_i ||f_i||²`` among ``F(s*)``, unique
+(solved at ``s* - 1e-9 / max(1, p_max)`` so that the program keeps an interior, or — when
+that solve is itself the search's last verdict — at the returned level, less than 1e-8
+below the proven-empty one).
 ``s* < 0`` (no distribution in the contacts' own cones) gives status ``infeasible``, with the
 core's certificate for the contacts' own cones.
 
@@ -51,56 +53,69 @@ The fast method and why it converges
 Write each cone row as ``sigma_r(x; s) = fn sin(beta) - g_r(tau) cos(beta) >= 0`` (``g_r``
 the row's tangential gauge).  ``sigma_r`` is concave in ``x`` and, for ``fn >= 0``,
 non-increasing in ``s``, with ``-d sigma_r/ds = rho_r(x) = p_i (fn cos(beta) + g_r sin(beta))``.
-With ``rho`` taken at a reference distribution ``x̄`` (the best one found so far), one
-conic program per trial level ``L`` gives
+With ``rho`` taken at a reference distribution ``x̄`` (the previous trial's), one conic
+program per trial level ``L`` (:mod:`forcedist.margin_program`) gives
 
     T(L) = max t   s.t.   sigma_r(x; L) >= rho_r(x̄) t  (all rows),  G x = -w,  bounds,
-                          -1 <= t <= s_max - L.
+                          -1 <= t <= s_max - L + T_ROOM.
 
 - *Exact oracle*: ``t = 0`` leaves exactly the cones of level ``L``, so ``T(L) >= 0`` iff
-  ``F(L)`` is non-empty; unlike the plain feasibility problem this program always has an
-  interior (``t`` can drop), so its sign stays reliable next to ``s*``.  A distribution in
-  the cones of ``L`` (checked independently of the solver) proves ``L <= s*``; ``T(L) < 0``
-  from a full-accuracy solve (or an infeasibility certificate) proves ``L > s*``.
+  ``F(L)`` is non-empty, whatever the (positive) rates; unlike the plain feasibility
+  problem this program always has an interior (``t`` can drop), so its sign stays reliable
+  next to ``s*``.  ``t < 0`` from a full-accuracy solve (or an infeasibility certificate)
+  proves ``L > s*``.  The program is solved in forces divided by the load scale: unscaled,
+  ``t`` moved by ~1e-6 rad between solver settings on the humanoid, a wrong verdict.
+- *Lower bounds from every trial*: the trial's distribution reaches the level
+  ``level_of(x)`` (angles computed from ``x`` itself, independently of the solver), which
+  proves ``level_of(x) <= s*`` on either side of ``s*``.  Near ``s*`` the model is exact
+  to second order, so a distribution found just above ``s*`` usually reaches ``s*`` to
+  ~1e-12.
 - *Newton step*: ``sigma_r(x; L + t) = sigma_r(x; L) - rho_r(x) t + O(t²)``, so the model row
-  differs from "``x`` in the cones of level ``L + t``" by ``O(t²) + O(t ||x - x̄||)``.  Hence
-  ``T(L) = s* - L + O((s* - L)²) + O((s* - L) ||x - x̄||)`` and ``L + T(L)`` is a Newton step
-  on the root ``s*`` of ``T``.  This is Dinkelbach's parametric method for the generalised
-  fractional program ``max_x min_r level_r(x)``, in the scaled form of Crouzeix, Ferland &
-  Schaible (1985) with the denominators replaced by the first-order rates: it converges
-  quadratically once ``x̄`` settles on the optimal distribution (the rates are refreshed at
-  every new best distribution), linearly before.
-- *Safeguard*: the bracket ``[lo, hi]`` keeps the best proven levels on both sides (``lo`` is
-  the level the best distribution actually reaches); a trial outside it, or any trial after
-  two that did not halve the bracket, is replaced by the midpoint (so the method is never
-  much slower than bisection), and at most 40 trials are made.
-- *Certified stop*: when the predicted gain is below ``1e-9`` rad (the solvers' accuracy on
-  ``t``), the level ``lo + 1e-8`` must be proven empty; then ``s* ∈ [lo, lo + 1e-8]`` and
-  ``lo`` (in practice within ~1e-10 of ``s*``) is returned.
+  differs from "``x`` in the cones of level ``L + t``" by ``O(t²) + O(t ||x - x̄||)``:
+  ``T(L) = s* - L + O((s* - L)²) + O((s* - L) ||x - x̄||)``, a root-finding problem for the
+  root ``s*`` of ``T``.  The step is ``T(L) / -T'(L)``, with ``T'(L)`` from the trial's duals
+  by the envelope theorem (:meth:`~forcedist.margin_program.OpeningProgram.slope`, checked
+  against finite differences in the tests).  This is Dinkelbach's parametric method for
+  the generalised fractional program ``max_x min_r level_r(x)``, in the scaled form of
+  Crouzeix, Ferland & Schaible (1985) with the denominators replaced by the first-order
+  rates, refreshed at every trial: convergence is quadratic once ``x̄`` settles on the
+  optimal distribution, linear before.  ``T_ROOM`` lets ``t`` exceed ``s_max - L``: a grasp
+  whose margin grows with the squeeze would otherwise be held at the cap, with a useless
+  central distribution.
+- *Aimed trials*: the next trial is made ``tol/2 = 5e-9`` rad *above* the Newton estimate.
+  Once the estimate is accurate, that one trial proves the level empty and its
+  distribution reaches ``s*`` to far better than ``tol``, which closes the bracket.  When
+  the distribution does not reach it (degenerate problems, surface vertices carrying
+  almost nothing), the least-norm solve of the answer is made ``tol/2`` below the
+  estimate and, its distribution lying in those cones, is the proof of the lower end.
+- *Start*: cold, the first trial is at the level of the weighted least-norm equilibrium
+  (cones and bounds ignored) with its rates; if an atom of it pulls, at 0 with uniform
+  rates, followed by a trial at the level its distribution reached.
+- *Safeguard*: the bracket ``[lo, hi]`` keeps the best proven levels; a trial outside it, or
+  any after two that did not halve it, is replaced by the midpoint (so the method is never
+  much slower than bisection), and at most 40 trials are made.  The search stops when
+  ``hi - lo <= 1e-8`` with ``hi`` proven, and returns ``lo``.
 
-Every trial is one conic solve of the same sparsity (Clarabel updates the numbers in
-place); a run is typically 3–8 solves plus the final least-norm solve, against ~31 for
-bisection to 1e-9 (see ``forcedist bench``).  Bisection and the incremental opening use
-the plain feasibility problem (falling back to the sign of ``T`` where the solver cannot
-decide) and count a level as feasible only when the returned distribution lies in its
-cones to ``1e-9`` of the load.
+Every trial is one conic solve with the same sparsity (Clarabel updates the numbers in
+place).  A run is typically 3–5 trials plus the least-norm solve (or with it as the last
+verdict), against ~32 solves for bisection to 1e-9 (see ``forcedist bench``).  Bisection
+and the incremental opening use the plain feasibility problem (falling back to the sign of
+``T`` where the solver cannot decide) and count a level as feasible only when the returned
+distribution lies in its cones to ``1e-9`` of the load.
 
 Re-solves (:class:`~forcedist.Distributor`)
 -------------------------------------------
 :meth:`MaxMargin.prepare` assembles the opening program once per layout (two persistent
 solvers: the trials, and the least-norm QP whose ``P`` is fixed); a new load only changes
 the equilibrium right-hand side and the load scale (:meth:`OpeningProgram.set_layout`).
-The weighted fast method then starts from the previous answer ``(s*, x)``: first trial at
-the previous ``s*`` with the rates of the previous ``x``, then Newton steps from there (after
-a too-high trial, with the rates of that trial's distribution), up to ``WARM_TRIES`` before
-the cold start at 0.  Every verdict is still the exact oracle's, so the proven bracket and
-the answer are those of a cold start; typically 4 trials + the least-norm solve, against
-5–10 cold.  Merging the certifying probe or the last trial with the least-norm solve (the
-least-norm solve at ``c - delta`` for the Newton estimate ``c`` would prove ``F(c - delta)``
-non-empty if its distribution lay in those cones) was tried and rejected: that program has a
-very thin interior, Clarabel often returns ``AlmostSolved`` with the distribution outside
-the cones by ~1e-8 rad, or declares it infeasible when ``c`` overshoots ``s*`` by more than
-``delta`` — so it cannot serve as a proof, and the fallbacks cost more than was saved.
+The weighted fast method then starts from the previous answer ``(s*, x)``: the first trial
+at the previous ``s*`` with the rates of the previous ``x``; a start that finds nothing
+(the level proven empty by a certificate, no distribution) falls back to the cold start.
+Every verdict is still the exact oracle's, so the proven bracket and the answer are those of
+a cold start; typically 3 trials + the least-norm solve.  A first-order prediction of the
+new ``s*`` from the duals' load gradient was tried: with the bench's independent 2 % load
+changes it was off by ~1e-3 rad and saved no trial, and on the flat quadruped (a nearly
+degenerate optimum) it was worse than the previous level, so it was left out.
 """
 
 from __future__ import annotations

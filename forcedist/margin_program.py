@@ -232,6 +232,8 @@ class OpeningProgram:
         self._rate = opening.rate[self.atom_contact]  # per atom
         self._room0 = (self.alpha - opening.offset)[self.atom_contact]  # [rad]
         self._rated = self._rate > 0
+        self._inv_rate = np.divide(1.0, self._rate, out=np.zeros_like(self._rate),
+                                   where=self._rated)
         self.all_open = bool(self._rated.all())  # every cone moves with s
 
     # ----- assembly -----------------------------------------------------------------------
@@ -459,11 +461,8 @@ class OpeningProgram:
     def level_of(self, x: np.ndarray | Measure) -> float:
         """Largest level ``s <= s_max`` whose opened cones contain ``x`` [rad]."""
         m = x if isinstance(x, Measure) else self.measure(x)
-        use = self._rated & ~m.tiny
-        if not use.any():
-            return self.s_max
-        room = self._room0[use] - np.arctan2(m.g[use], m.fn[use])
-        return min(self.s_max, float((room / self._rate[use]).min()))
+        levels = (self._room0 - np.arctan2(m.g, m.fn)) * self._inv_rate
+        return float(levels.min(where=self._rated & ~m.tiny, initial=self.s_max))
 
     def contains(self, x: np.ndarray | Measure, s: float, tol: float) -> bool:
         """Whether every atom of ``x`` lies in its cone of level ``s`` to ``tol`` [N]."""

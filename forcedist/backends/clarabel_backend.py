@@ -128,8 +128,15 @@ class ClarabelPersistent(PersistentSolver):
     def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
         """As :meth:`PersistentSolver.update_values`; the arrays are kept (for
         :attr:`program`) without a copy, so the caller passes fresh ones."""
-        kwargs = {k: np.asarray(val, dtype=float) for k, val in
-                  (("A", A), ("b", b), ("q", q), ("P", P)) if val is not None}
+        kwargs = {}
+        if A is not None:
+            kwargs["A"] = A
+        if b is not None:
+            kwargs["b"] = b
+        if q is not None:
+            kwargs["q"] = q
+        if P is not None:
+            kwargs["P"] = P
         if kwargs:
             self._solver.update(**kwargs)
             self._values.update(kwargs)
