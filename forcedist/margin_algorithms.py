@@ -22,6 +22,9 @@ GAIN_TOL = 1e-9
 T_ROOM = 10.0
 """Room [rad] of the max-t trials above ``s_max - L``: the model may predict past ``s_max``
 (squeezing internal forces up to their bounds), so that ``t`` is never held by its cap."""
+T_ROOM_MIN = 0.5
+"""Once a step is known, the room is ``min(T_ROOM, max(T_ROOM_MIN, 4 |last step|))`` [rad]:
+a tighter box on ``t`` saves the interior-point solver ~1 iteration a trial."""
 SLOPE_RANGE = (0.1, 10.0)
 """A trial's ``-dT/dL`` from its duals is used for its Newton step only within this range."""
 
@@ -157,11 +160,12 @@ class Trial(NamedTuple):
     raw: RawResult
 
 
-def _trial(prog: OpeningProgram, s: float, ref: Measure | None) -> Trial:
+def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_ROOM
+           ) -> Trial:
     """One max-t solve at level ``s`` with the rates of the distribution measured by ``ref``
-    (uniform if ``None``)."""
+    (uniform if ``None``), ``t <= s_max - s + room``."""
     rho = prog.uniform_rho(s) if ref is None else prog.rho(ref, s)
-    raw = prog.solve(s, rho=rho, cap=max(prog.s_max - s, 0.0) + T_ROOM, maximise_t=True)
+    raw = prog.solve(s, rho=rho, cap=max(prog.s_max - s, 0.0) + room, maximise_t=True)
     feas_tol = FEAS_TOL * prog.scale
     if raw.status == "optimal":
         t = float(raw.x[prog.t_idx])
@@ -240,11 +244,12 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
     else:
         trial, ref = s_lo, None
     aim = 0.5 * tol
+    room = T_ROOM_MIN if warm else T_ROOM
     aimed: float | None = None  # the estimate the last trial was aimed just above
     widths: list[float] = []
     for _ in range(max_iter):
         uniform = ref is None
-        ok, t, step, x, m, level, raw = _trial(prog, trial, ref)
+        ok, t, step, x, m, level, raw = _trial(prog, trial, ref, room)
         hist.append({"level": float(trial), "feasible": bool(ok)})
         if ok is None and trial <= s_lo and lo < s_lo:
             return LevelResult("solver_error", history=hist, message=raw.message)
@@ -264,6 +269,8 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
         if hi_proven and hi - lo <= tol * (1.0 + 1e-6):
             return LevelResult("optimal", lo, x_lo, hist)
         floor = max(lo, s_lo)
+        if math.isfinite(step) and not uniform:
+            room = min(T_ROOM, max(T_ROOM_MIN, 4.0 * abs(step)))
         estimate = None
         if not ok and aimed is not None and floor < aimed - aim and (
                 not math.isfinite(t) or trial + step >= aimed - tol):

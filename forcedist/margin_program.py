@@ -40,12 +40,14 @@ the first-order model of "row ``r`` still holds at level ``s + t``" (see
 
 Units
 -----
-Max-t trials and the least-norm problem are solved in forces divided by the load scale
-``||w||`` (so that ``x`` is of order one whatever the load): with loads of hundreds of newtons
-the unscaled max-t program's ``t`` was only accurate to ~1e-6 rad (it moved by that much
-between solver settings), the scaled one to ~1e-12.  Plain feasibility problems
-(bisection, incremental opening) stay in N, where Clarabel needs 1–2 fewer iterations.
-Every method takes and returns forces in N (``rho`` in N/rad).
+Max-t trials are solved in forces divided by the load scale ``||w||`` (so that ``x`` is of
+order one whatever the load): with loads of hundreds of newtons the unscaled program's ``t``
+was only accurate to ~1e-6 rad (it moved by that much between solver settings), the scaled
+one to ~1e-12.  Plain feasibility problems (bisection, incremental opening) stay in N, where
+Clarabel needs 1–2 fewer iterations, and so does the least-norm problem, whose answer was
+the more accurate one there (a vertex angle of a surface moved 2.5e-7 rather than 1.7e-6 rad
+between two problems with the same answer).  Every method takes and returns forces in N
+(``rho`` in N/rad).
 
 Two solvers
 -----------
@@ -372,9 +374,9 @@ class OpeningProgram:
     def program(self, s: float, rho: np.ndarray | None = None, cap: float = 1.0,
                 maximise_t: bool = False, quadratic: bool = False) -> ConicProgram:
         """The program at level ``s`` (see the module docstring for ``rho`` [N/rad] and
-        ``cap``); ``quadratic``: the least-norm objective.  Max-t and least-norm programs
-        are in forces divided by the load scale (see Units), feasibility ones in N."""
-        scaled = maximise_t or quadratic
+        ``cap``); ``quadratic``: the least-norm objective.  Max-t programs are in forces
+        divided by the load scale (see Units), the others in N."""
+        scaled = maximise_t
         A = sp.csc_matrix((self._values(s, rho, scaled), self._rows, self._indptr),
                           shape=(self._m, self.nv))
         nx = self.layout.nx
@@ -392,7 +394,7 @@ class OpeningProgram:
               maximise_t: bool = False, quadratic: bool = False) -> RawResult:
         """Solve at level ``s`` with a persistent solver (arguments as :meth:`program`);
         the answer's ``x`` is in N."""
-        scaled = maximise_t or quadratic
+        scaled = maximise_t
         solver = self._qp if quadratic else self._lp
         if solver is None:
             solver = self.backend.persistent(self.program(s, rho, cap, maximise_t, quadratic))
