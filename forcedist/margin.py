@@ -37,7 +37,8 @@ Options
 Results: ``margin_level = s*`` [rad]; per-contact margins ``Solution.margins`` [rad] (the
 CLI prints degrees); ``Solution.extra["binding"]``: names of the contacts whose margin
 constraint is active (a surface: any of its vertex atoms); ``Solution.info["history"]``:
-``{"level", "feasible"}`` of every conic solve of the level search, in order.
+``{"level", "feasible"}`` of every verdict of the level search, in order (with
+``"undecided": True`` where the solver could not decide; ``feasible`` is then false).
 
 Cones
 -----
@@ -95,6 +96,12 @@ program per trial level ``L`` (:mod:`forcedist.margin_program`) gives
   any after two that did not halve it, is replaced by the midpoint (so the method is never
   much slower than bisection), and at most 40 trials are made.  The search stops when
   ``hi - lo <= 1e-8`` with ``hi`` proven, and returns ``lo``.
+- *Undecided levels*: a trial the solver cannot decide (nor the plain feasibility problem
+  after it) proves nothing: it is kept in the history with ``"undecided": True``, later
+  trials stay below it, and if it is all that closes the bracket it is tried once more with
+  uniform rates; then the search ends ``optimal`` with a message if its proven bracket is
+  within 1e-6 rad, else ``solver_error`` (bisection likewise, after trying the points at
+  0.382 and 0.618 of its bracket).
 
 Every trial is one conic solve with the same sparsity (Clarabel updates the numbers in
 place).  A run is typically 3–5 trials plus the least-norm solve (or with it as the last

@@ -25,6 +25,9 @@ T_ROOM = 10.0
 T_ROOM_MIN = 0.5
 """Once a step is known, the room is ``min(T_ROOM, max(T_ROOM_MIN, 4 |last step|))`` [rad]:
 a tighter box on ``t`` saves the interior-point solver ~1 iteration a trial."""
+UNDECIDED_TOL = 1e-6
+"""A search stopped by a level the solver cannot decide still returns ``optimal`` (with a
+message) when its proven bracket is this narrow [rad] (the agreement asked of the methods)."""
 SLOPE_RANGE = (0.1, 10.0)
 """A trial's ``-dT/dL`` from its duals is used for its Newton step only within this range."""
 
@@ -56,20 +59,31 @@ class LevelResult:
 
 
 def _feasible(prog: OpeningProgram, s: float, history: list[dict]) -> tuple[bool | None, RawResult]:
+    """Verdict on level ``s`` for bisection and the incremental opening: ``True`` when a
+    returned distribution lies in the cones of ``s`` (to ``FEAS_TOL`` of the load),
+    ``False`` when proven empty, ``None`` when the solver cannot decide."""
+    tol = FEAS_TOL * prog.scale
     raw = prog.solve(s)
-    ok = {"optimal": True, "infeasible": False}.get(raw.status)
-    if ok is None:
+    if raw.status == "optimal" and prog.contains(raw.x, s, tol):
+        ok: bool | None = True
+    elif raw.status == "infeasible":
+        ok = False
+    else:
         # a pure feasibility problem with a thin interior can defeat the solver; the
         # max-t program always has an interior and its sign decides
         alt = prog.solve(s, rho=prog.uniform_rho(s), cap=max(prog.s_max - s, 0.0),
                          maximise_t=True)
-        if alt.status == "optimal":
-            raw = alt
-            ok = bool(alt.x[prog.t_idx] >= 0.0)
-    if ok:
-        # a level counts as feasible when the returned distribution is in its cones
-        ok = prog.contains(raw.x, s, FEAS_TOL * prog.scale)
+        ok = None
+        if alt.status == "infeasible":
+            ok, raw = False, alt
+        elif alt.status == "optimal":
+            if prog.contains(alt.x, s, tol):
+                ok, raw = True, alt
+            elif alt.x[prog.t_idx] < 0.0 and _reliable(alt):
+                ok, raw = False, alt
     history.append({"level": float(s), "feasible": bool(ok)})
+    if ok is None:
+        history[-1]["undecided"] = True
     return ok, raw
 
 
@@ -95,7 +109,9 @@ def incremental(prog: OpeningProgram, s_lo: float, step: float) -> LevelResult:
 
 def bisection(prog: OpeningProgram, s_lo: float, tol: float) -> LevelResult:
     """Bisection on ``s`` in ``[s_lo, s_max]`` to a bracket width ``tol`` [rad]; returns the
-    feasible end."""
+    feasible end.  A midpoint the solver cannot decide is replaced by the points at 0.382
+    and 0.618 of the bracket; if none decides, the search stops (``optimal`` with a message
+    if the bracket is within ``UNDECIDED_TOL``, else ``solver_error``)."""
     hist: list[dict] = []
     ok, raw = _feasible(prog, s_lo, hist)
     if ok is None:
@@ -107,12 +123,16 @@ def bisection(prog: OpeningProgram, s_lo: float, tol: float) -> LevelResult:
     if ok:
         return LevelResult("optimal", hi, raw.x[: prog.layout.nx], hist)
     while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        ok, raw = _feasible(prog, mid, hist)
-        if ok is None:
-            # near the boundary the interior is too thin for the solver: stop here
-            hist[-1]["feasible"] = False
-            break
+        for frac in (0.5, 0.382, 0.618):  # an undecided midpoint: try other points once
+            mid = lo + frac * (hi - lo)
+            ok, raw = _feasible(prog, mid, hist)
+            if ok is not None:
+                break
+        if ok is None:  # the solver cannot decide: stop with the proven bracket
+            status = "optimal" if hi - lo <= UNDECIDED_TOL else "solver_error"
+            return LevelResult(status, lo, x[: prog.layout.nx], hist, message=(
+                f"bisection: the solver could not decide {mid:.10g} rad ({raw.message}); "
+                f"s* is proven in [{lo:.10g}, {hi:.10g}]"))
         if ok:
             lo, x = mid, raw.x
         else:
@@ -164,7 +184,8 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_
            ) -> Trial:
     """One max-t solve at level ``s`` with the rates of the distribution measured by ``ref``
     (uniform if ``None``), ``t <= s_max - s + room``."""
-    rho = prog.uniform_rho(s) if ref is None else prog.rho(ref, s)
+    # (rates of a reference with pulling atoms are clipped: only positive rates make a model)
+    rho = prog.uniform_rho(s) if ref is None else np.maximum(prog.rho(ref, s), 0.0)
     raw = prog.solve(s, rho=rho, cap=max(prog.s_max - s, 0.0) + room, maximise_t=True)
     feas_tol = FEAS_TOL * prog.scale
     if raw.status == "optimal":
@@ -176,7 +197,9 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_
             d = None
         step = t if d is None else t / -d
         level = prog.level_of(m)
-        if level >= s or prog.contains(m, s, feas_tol):  # (tiny negative t: round-off)
+        # level_of reads the opening contacts only; one held at a fixed level (rate 0,
+        # lexicographic stages) is checked by contains.  (A tiny negative t: round-off.)
+        if (level >= s and prog.all_open) or prog.contains(m, s, feas_tol):
             return Trial(True, max(t, 0.0), max(step, 0.0), x, m, max(level, s), raw)
         if t < 0.0 and _reliable(raw):
             return Trial(False, t, step, x, m, level, raw)
@@ -190,7 +213,7 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_
         x = alt.x[: prog.layout.nx]
         m = prog.measure(x)
         level = prog.level_of(m)
-        if level >= s or prog.contains(m, s, feas_tol):
+        if (level >= s and prog.all_open) or prog.contains(m, s, feas_tol):
             return Trial(True, 0.0, 0.0, x, m, max(level, s), alt)
     return Trial(None, 0.0, 0.0, None, None, -math.inf, raw)
 
@@ -245,14 +268,18 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
         trial, ref = s_lo, None
     aim = 0.5 * tol
     room = T_ROOM_MIN if warm else T_ROOM
+    undecided, retried = math.inf, False  # lowest level the solver could not decide
     aimed: float | None = None  # the estimate the last trial was aimed just above
     widths: list[float] = []
     for _ in range(max_iter):
         uniform = ref is None
         ok, t, step, x, m, level, raw = _trial(prog, trial, ref, room)
         hist.append({"level": float(trial), "feasible": bool(ok)})
-        if ok is None and trial <= s_lo and lo < s_lo:
-            return LevelResult("solver_error", history=hist, message=raw.message)
+        if ok is None:  # proves nothing: trials stay below it, but no bracket closes on it
+            hist[-1]["undecided"] = True
+            undecided = min(undecided, trial)
+            if trial <= s_lo and lo < s_lo:
+                return LevelResult("solver_error", history=hist, message=raw.message)
         if m is not None:
             # a distribution off its trial's cones reaches level_of exactly, but a contact
             # that does not open (rate 0) is only held by the solver: check it
@@ -260,26 +287,39 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
                     m, level, feas_tol)):
                 lo, x_lo = level, x
             ref = m
-        if not ok:  # infeasible, or undecided by the solver: within round-off of s*
+        if ok is False:  # proven empty
             hi, hi_proven = min(hi, trial), True
             if trial <= s_lo and lo < s_lo:
                 return LevelResult("infeasible", history=hist)
-        if lo >= prog.s_max - GAIN_TOL:
-            return LevelResult("optimal", prog.s_max, x_lo, hist)
+        if lo >= prog.s_max - GAIN_TOL:  # (s* <= s_max by definition)
+            return LevelResult("optimal", lo, x_lo, hist)
         if hi_proven and hi - lo <= tol * (1.0 + 1e-6):
             return LevelResult("optimal", lo, x_lo, hist)
+        top = min(hi, undecided)  # trials stay below proven-empty and undecided levels
+        if lo >= top - tol:  # only an undecided level closes the bracket: not a proof
+            if not retried:  # once more, with other numbers (uniform rates)
+                retried, undecided, trial, ref = True, math.inf, top, None
+                continue
+            if hi_proven and hi - lo <= UNDECIDED_TOL:
+                return LevelResult("optimal", lo, x_lo, hist, message=(
+                    f"fast method: the solver could not decide {top:.10g} rad; "
+                    f"s* is proven within {hi - lo:.1e} rad"))
+            return LevelResult("solver_error", lo, x_lo, hist, message=(
+                f"fast method: the solver could not decide the level {top:.10g} rad "
+                f"({raw.message}); a distribution reaches {lo:.10g} rad"))
         floor = max(lo, s_lo)
         if math.isfinite(step) and not uniform:
             room = min(T_ROOM, max(T_ROOM_MIN, 4.0 * abs(step)))
         estimate = None
-        if not ok and aimed is not None and floor < aimed - aim and (
+        if ok is False and aimed is not None and floor < aimed - aim and (
                 not math.isfinite(t) or trial + step >= aimed - tol):
             guess = aimed - aim  # the aimed trial was just too high: just below the estimate
-            if finish is not None and hi - guess <= tol * (1.0 + 1e-6):
+            if finish is not None and hi_proven and hi - guess <= tol * (1.0 + 1e-6):
                 xf = finish(guess)
                 hist.append({"level": float(guess), "feasible": xf is not None})
                 if xf is not None:
                     return LevelResult("optimal", guess, xf, hist, finished=True)
+                hist[-1]["undecided"] = True  # no distribution proves nothing either
         elif ok is None or not math.isfinite(t):
             guess = -math.inf
         elif ok and (uniform or trial + step <= floor + GAIN_TOL):
@@ -290,16 +330,17 @@ def fast(prog: OpeningProgram, s_lo: float, tol: float = 1e-8, max_iter: int = 4
             estimate = max(trial + step, floor)
             aim = 0.5 * tol
             guess = estimate + aim
-        widths.append(hi - floor)
-        slow = hi_proven and len(widths) > 2 and widths[-1] > 0.5 * widths[-3]
-        if lo < s_lo and not s_lo < guess < hi:  # no distribution yet, no usable estimate
+        bounded = hi_proven or undecided < math.inf
+        widths.append(top - floor)
+        slow = bounded and len(widths) > 2 and widths[-1] > 0.5 * widths[-3]
+        if lo < s_lo and not s_lo < guess < top:  # no distribution yet, no usable estimate
             guess, estimate = s_lo, None
             cold = prog.least_squares_start() if warm else None
             warm = False  # a warm start that found nothing: the cold start instead
-            if cold is not None and s_lo < cold[0] < hi:
+            if cold is not None and s_lo < cold[0] < top:
                 guess, ref = cold[0], prog.measure(cold[1])
-        elif hi_proven and (slow or not floor < guess < hi):
-            guess, estimate = 0.5 * (floor + hi), None  # Newton slow or outside: bisect
+        elif bounded and (slow or not floor < guess < top):
+            guess, estimate = 0.5 * (floor + top), None  # Newton slow or outside: bisect
             widths.clear()
         aimed = estimate
         trial = max(min(guess, prog.s_max), s_lo)

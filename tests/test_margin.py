@@ -181,11 +181,13 @@ def test_history_is_consistent_with_level(algorithm):
     assert sol.status == "optimal"
     ref = fd.solve(problem, objective="max_margin").margin_level
     hist = sol.info["history"]
-    assert all(set(h) == {"level", "feasible"} for h in hist)
+    # an entry is a verdict; "undecided" (the solver could not decide) proves nothing
+    assert all(set(h) in ({"level", "feasible"}, {"level", "feasible", "undecided"})
+               for h in hist)
     for h in hist:
         if h["feasible"]:
             assert h["level"] <= ref + 1e-8
-        else:
+        elif not h.get("undecided"):
             assert h["level"] >= ref - 1e-8
     assert any(h["feasible"] for h in hist)
     if algorithm == "bisection":

@@ -197,3 +197,66 @@ def test_time_interleaved_rotates_rounds():
     assert {k: len(v) for k, v in out.items()} == {"a": 4, "b": 4, "c": 4}
     assert calls[3:] == list("abcbcacababc")  # after one warm-up round, rotating
     assert all(np.all(v >= 0.0) for v in out.values())
+
+
+def test_lexicographic_stages_hold_the_fixed_contacts():
+    """A stage's distribution lies in the cones of its level on every contact, including
+    those held at an earlier level (rate 0, which level_of does not read): seed 1184 of
+    the review returned a level whose fixed contacts were 22x outside the tolerance."""
+    from dataclasses import replace as dc_replace
+
+    from conftest import random_problem
+
+    from forcedist.margin import _lex_opening
+
+    p = random_problem(1184, kinds=("point",), priorities=True, com_spread=0.1)
+    prio = np.array([3.0, 2.0, 1.0])
+    p = p.replace(contacts=tuple(dc_replace(c, priority=k) for c, k in zip(
+        p.contacts, prio, strict=True)))
+    prog = OpeningProgram(Layout(p), get_backend(), _lex_opening(prio, 1, {}))
+    levels: dict[int, float] = {}
+    for lev in (1, 2, 3):
+        prog.set_opening(_lex_opening(prio, lev, levels))
+        res = fast(prog, 0.0)
+        assert res.status == "optimal"
+        assert prog.contains(res.x, res.level, 1e-9 * prog.scale)
+        # a proven-empty level close above: within 1e-8, or within 1e-6 when the solver
+        # could not decide a level in between (said in the message)
+        proven = [h["level"] for h in res.history
+                  if not h["feasible"] and not h.get("undecided") and h["level"] > res.level]
+        gap = min(proven, default=prog.s_max) - res.level
+        assert gap <= (1e-6 if "could not decide" in res.message else 1e-8 + 1e-12), gap
+        levels[lev] = res.level
+
+
+def test_an_undecided_trial_proves_nothing():
+    """A solver failure on one trial (max-t and its fallback) neither closes the bracket
+    nor ends the search at that level: the answer is bisection's, or a solver_error."""
+    from conftest import random_problem
+
+    from forcedist.backends import RawResult
+
+    checked = 0
+    for seed in range(40):
+        p = random_problem(seed, priorities=True, com_spread=0.3)
+        prog = _program(p)
+        ref = bisection(prog, 0.0, 1e-10)
+        if ref.status != "optimal" or len(fast(prog, 0.0).history) < 3:
+            continue  # (the failure is injected into the second solve of a longer search)
+        checked += 1
+        real, calls = prog.solve, [0]
+
+        def flaky(*args, real=real, calls=calls, **kwargs):
+            calls[0] += 1
+            if calls[0] in (2, 3):
+                return RawResult("solver_error", None, float("nan"), 0.0, "NumericalError")
+            return real(*args, **kwargs)
+
+        prog.solve = flaky
+        res = fast(prog, 0.0)
+        assert any(h.get("undecided") for h in res.history)
+        if res.status == "optimal":
+            assert abs(res.level - ref.level) <= 1e-6, (seed, res.level, ref.level)
+        else:
+            assert res.status == "solver_error" and "could not decide" in res.message
+    assert checked >= 5

@@ -126,8 +126,8 @@ class ClarabelPersistent(PersistentSolver):
             self._solver.update(**kwargs)
 
     def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
-        """As :meth:`PersistentSolver.update_values`; the arrays are kept (for
-        :attr:`program`) without a copy, so the caller passes fresh ones."""
+        """As :meth:`PersistentSolver.update_values`.  The arrays are kept for
+        :attr:`program` without a copy: the caller must not modify them afterwards."""
         kwargs = {}
         if A is not None:
             kwargs["A"] = A
