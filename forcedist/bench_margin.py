@@ -17,6 +17,12 @@ speed during the run does not bias their ratios:
     Solution) for every load.
 
 The ``level search only`` rows time the searches alone on programs assembled once.
+
+Both ratios are printed on every route.  On the one-shot route about 0.9 ms of each call
+(layout, assembly, solver set-up, the least-norm solve, Solution) is the same for both
+level searches, so the fast-vs-bisection ratio there cannot go below about
+``(0.9 + 0.4) / (0.9 + 3.0)`` ms on the hexapod whatever the search; the ``Distributor`` route,
+which pays that set-up once per layout, is the one that compares the methods.
 """
 
 from __future__ import annotations
