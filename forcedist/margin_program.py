@@ -187,7 +187,8 @@ class OpeningProgram:
     layout
         Variable layout (``x`` first, then ``t``).
     backend
-        Solver route; one persistent solver is kept for every solve.
+        Solver route; two persistent solvers are kept (trials and feasibility problems, the
+        least-norm problem).
     opening
         Rates and offsets per contact.
     """
