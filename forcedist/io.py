@@ -231,6 +231,17 @@ def contact_to_table(c: Contact) -> dict[str, Any]:
     return t
 
 
+def table_header(kind: str, problem: Any) -> dict[str, Any]:
+    """The opening keys of a problem's TOML table: ``kind``, and ``name`` and
+    ``description`` when set (every family's ``*_to_table`` starts with it)."""
+    table: dict[str, Any] = {"kind": kind}
+    if problem.name:
+        table["name"] = problem.name
+    if problem.description:
+        table["description"] = problem.description
+    return table
+
+
 def distribution_to_table(p: DistributionProblem) -> dict[str, Any]:
     """The TOML table of a distribution problem (a robot stance is written resolved)."""
     b = p.body
@@ -239,11 +250,7 @@ def distribution_to_table(p: DistributionProblem) -> dict[str, Any]:
         body["wrench"] = b.wrench
     if b.point is not None:
         body["point"] = b.point
-    table: dict[str, Any] = {"kind": "distribution"}
-    if p.name:
-        table["name"] = p.name
-    if p.description:
-        table["description"] = p.description
+    table = table_header("distribution", p)
     table["body"] = body
     table["objective"] = {"name": p.objective.name, **dict(p.objective.options)}
     table["cone"] = {"type": p.cone.type, "facets": p.cone.facets,

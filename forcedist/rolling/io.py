@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..io import check_keys, require
+from ..io import check_keys, require, table_header
 from .model import SURFACE_TYPES, Plane, RollingProblem, Sphere
 
 TOP_KEYS = frozenset({"kind", "name", "description", "body", "surfaces"})
@@ -84,11 +84,7 @@ def rolling_to_table(p: RollingProblem) -> dict[str, Any]:
         body["com_offset"] = b.com_offset
     if b.inertia is not None:
         body["inertia"] = b.inertia
-    table: dict[str, Any] = {"kind": "rolling"}
-    if p.name:
-        table["name"] = p.name
-    if p.description:
-        table["description"] = p.description
+    table = table_header("rolling", p)
     table["body"] = body
     table["surfaces"] = [{"name": s.name, "type": s.type, "point": s.point, "normal": s.normal,
                           "mu": s.mu} for s in p.surfaces]
