@@ -17,6 +17,7 @@ from forcedist.bench import time_interleaved
 from forcedist.bench_margin import FILES, _perturbed
 from forcedist.conic import ConicProgram
 from forcedist.layout import Layout
+from forcedist.margin import _finish
 from forcedist.margin_algorithms import bisection, fast
 from forcedist.margin_program import Opening, OpeningProgram
 
@@ -160,12 +161,7 @@ def test_least_norm_as_last_verdict(name):
         prog = _program(p)
         ref = bisection(prog, 0.0, 1e-10).level
 
-        def finish(level, prog=prog):
-            raw = prog.least_norm(level)
-            ok = raw.status == "optimal" and prog.contains(raw.x, level, 1e-9 * prog.scale)
-            return raw.x[: prog.layout.nx] if ok else None
-
-        with_finish = fast(prog, 0.0, finish=finish)
+        with_finish = fast(prog, 0.0, finish=lambda level, prog=prog: _finish(prog, level))
         without = fast(prog, 0.0, finish=lambda level: None)
         for res in (with_finish, without):
             assert res.status == "optimal"

@@ -83,7 +83,7 @@ class ClarabelPersistent(PersistentSolver):
 
     def __init__(self, program: ConicProgram) -> None:
         self._program = program
-        self._values: dict[str, np.ndarray] = {}  # update_values not yet in _program
+        self._pending: dict[str, np.ndarray] = {}  # update_values not yet in _program
         self._cones = _cones(program)
         self._solver = self._new(program)
 
@@ -93,9 +93,9 @@ class ClarabelPersistent(PersistentSolver):
 
     @property
     def program(self) -> ConicProgram:  # type: ignore[override]
-        if self._values:
-            p, vals = self._program, self._values
-            self._values = {}
+        if self._pending:
+            p, vals = self._program, self._pending
+            self._pending = {}
             self._program = ConicProgram(
                 csc_with_values(p.P, vals["P"]) if "P" in vals else p.P, vals.get("q", p.q),
                 csc_with_values(p.A, vals["A"]) if "A" in vals else p.A, vals.get("b", p.b),
@@ -139,7 +139,7 @@ class ClarabelPersistent(PersistentSolver):
             kwargs["P"] = P
         if kwargs:
             self._solver.update(**kwargs)
-            self._values.update(kwargs)
+            self._pending.update(kwargs)
 
     def solve(self) -> RawResult:
         return _result(self._solver, time.perf_counter())
