@@ -12,7 +12,7 @@ from .certificate import Certificate
 from .cones import cone_rows
 from .errors import InputError
 
-STATUSES = ("optimal", "infeasible", "unbounded", "solver_error")
+STATUSES = ("optimal", "infeasible", "unbounded", "not_attained", "inaccurate", "solver_error")
 
 
 @dataclass(frozen=True)

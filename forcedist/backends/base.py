@@ -18,7 +18,8 @@ class RawResult:
     Attributes
     ----------
     status
-        ``optimal``, ``infeasible`` (primal infeasible), ``unbounded`` (dual infeasible)
+        ``optimal``, ``inaccurate`` (the solver's own reduced-accuracy answer; see
+        ``claimed``), ``infeasible`` (primal infeasible), ``unbounded`` (dual infeasible)
         or ``solver_error``.
     x
         Primal solution, shape ``(nv,)``, or ``None`` unless ``optimal``.
@@ -31,6 +32,9 @@ class RawResult:
     z
         Dual variables of the cone rows, shape ``(m,)`` (``Pᵀx + q + Aᵀz = 0``,
         ``z ∈ K*``), or ``None`` (not optimal, or a backend that does not return them).
+    claimed
+        With status ``inaccurate``: what the solver claimed at reduced accuracy
+        (``optimal``, ``infeasible`` or ``unbounded``); else equal to ``status``.
     """
 
     status: str
@@ -39,6 +43,11 @@ class RawResult:
     solve_time_s: float
     message: str = ""
     z: np.ndarray | None = None
+    claimed: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.claimed:
+            self.claimed = self.status
 
 
 class Backend(abc.ABC):
