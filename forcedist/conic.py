@@ -48,6 +48,11 @@ class ConicProgram:
         Requested relative optimality gap, or ``None`` for the backend's default (1e-10).
         Programs whose answer is read in flat directions of the objective (a force error
         grows like the square root of the gap) ask for more, e.g. 1e-13.
+    scale
+        The natural magnitude of the program's right-hand side in its own units (e.g. the
+        load [N]), or ``None``: read from the zero-cone rows of ``b``.  Set where ``b`` no
+        longer shows it (:meth:`shifted`); the equilibration of :mod:`forcedist.scaling`
+        uses it.
     """
 
     P: sp.csc_matrix
@@ -56,6 +61,7 @@ class ConicProgram:
     b: np.ndarray
     cones: list[Cone]
     tolerance: float | None = None
+    scale: float | None = None
 
     @property
     def num_vars(self) -> int:
@@ -70,8 +76,11 @@ class ConicProgram:
         full = np.zeros(self.num_vars)
         full[: len(x0)] = x0
         P_full = self.P + sp.triu(self.P, k=1).T
+        zero = sum(c.dim for c in self.cones if c.kind == "zero")  # zero rows come first
+        magnitudes = [float(np.abs(self.b[:zero]).max()) if zero else 0.0,
+                      float(np.abs(full).max()) if full.size else 0.0, self.scale or 0.0]
         return ConicProgram(self.P, self.q + P_full @ full, self.A, self.b - self.A @ full,
-                            self.cones, self.tolerance)
+                            self.cones, self.tolerance, max(magnitudes) or None)
 
     def is_qp(self) -> bool:
         """True when only zero and non-negative cones occur (a QP or LP)."""

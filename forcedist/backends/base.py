@@ -9,6 +9,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..conic import ConicProgram
+from ..errors import UnsupportedProblemError
+from ..scaling import Scaling
 
 
 @dataclass
@@ -73,12 +75,34 @@ class Backend(abc.ABC):
             return f"it has {', '.join(bad)} cones; this backend takes {takes}"
         return None
 
-    @abc.abstractmethod
+    def check(self, program: ConicProgram) -> None:
+        """Raise :class:`~forcedist.errors.UnsupportedProblemError` unless this backend
+        can take ``program`` (its cones and objective); called before every solve."""
+        reason = self.accepts(program)
+        if reason is not None:
+            raise UnsupportedProblemError(self.label,
+                                          reason + " (use --cone pyramid or another solver)")
+
     def solve(self, program: ConicProgram) -> RawResult:
-        """Solve ``program``; never raises for a solver-side failure (status instead)."""
+        """Solve ``program``, equilibrated first (:mod:`forcedist.scaling`); the result is
+        in ``program``'s own units.  Never raises for a solver-side failure (a status
+        instead); raises for a program this backend cannot take."""
+        self.check(program)
+        scaling = Scaling.of(program)
+        return scaling.unscale(self._solve(scaling.apply(program)))
+
+    @abc.abstractmethod
+    def _solve(self, program: ConicProgram) -> RawResult:
+        """Solve an already equilibrated ``program`` (what each backend module implements)."""
 
     def persistent(self, program: ConicProgram) -> PersistentSolver:
-        """A solver object that keeps the program's structure for re-solves."""
+        """A solver object that keeps the program's structure (and its scaling) for
+        re-solves."""
+        self.check(program)
+        return ScaledPersistent(self, program)
+
+    def _persistent(self, program: ConicProgram) -> PersistentSolver:
+        """The backend's own persistent solver of an equilibrated program."""
         return RebuildingSolver(self, program)
 
 
@@ -128,7 +152,72 @@ class RebuildingSolver(PersistentSolver):
         p = self.program
         self.program = ConicProgram(
             p.P if P is None else P, p.q if q is None else q, p.A if A is None else A,
-            p.b if b is None else b, p.cones, p.tolerance)
+            p.b if b is None else b, p.cones, p.tolerance, p.scale)
 
     def solve(self) -> RawResult:
-        return self.backend.solve(self.program)
+        return self.backend._solve(self.program)
+
+
+class ScaledPersistent(PersistentSolver):
+    """A backend's persistent solver behind the program's fixed equilibration.
+
+    ``D`` and ``E`` are computed once per structure; each update refreshes ``β`` from the
+    new right-hand side, so a new load needs no new factors.  :attr:`program` is the
+    program in its own (unscaled) units.
+    """
+
+    def __init__(self, backend: Backend, program: ConicProgram) -> None:
+        self._backend = backend
+        self._reset(program)
+
+    def _reset(self, program: ConicProgram) -> None:
+        self.program = program
+        self._scaling = Scaling.of(program)
+        self._inner = self._backend._persistent(self._scaling.apply(program))
+        self._afac = self._scaling.a_factors(program.A)
+        sc = self._scaling
+        self._dd = sc.p_factors(program.P) / (sc.cost * sc.beta**2)  # D_i D_j per nonzero
+
+    def update(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
+        p = self.program
+        new = ConicProgram(
+            p.P if P is None else sp.triu(sp.csc_matrix(P), format="csc"),
+            p.q if q is None else np.asarray(q, float),
+            p.A if A is None else sp.csc_matrix(A), p.b if b is None else np.asarray(b, float),
+            p.cones, p.tolerance, p.scale)
+        if not (_same_pattern(new.A, p.A) and _same_pattern(new.P, p.P)):
+            self._reset(new)
+            return
+        self.update_values(A=None if A is None else new.A.data, b=new.b if b is not None else None,
+                           q=new.q if q is not None else None,
+                           P=None if P is None else new.P.data)
+
+    def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
+        p = self.program
+        self.program = ConicProgram(
+            p.P if P is None else csc_with_values(p.P, P), p.q if q is None else q,
+            p.A if A is None else csc_with_values(p.A, A), p.b if b is None else b,
+            p.cones, p.tolerance, p.scale)
+        old = self._scaling
+        sc = old.with_rhs(self.program) if b is not None else old
+        self._scaling = sc
+        kwargs: dict[str, np.ndarray] = {}
+        if A is not None:
+            kwargs["A"] = np.asarray(A, dtype=float) * self._afac
+        if b is not None:
+            kwargs["b"] = sc.b(b)
+        if q is not None or sc.cost * sc.beta != old.cost * old.beta:
+            kwargs["q"] = sc.q(self.program.q)
+        if P is not None or sc.cost * sc.beta**2 != old.cost * old.beta**2:
+            kwargs["P"] = (np.asarray(self.program.P.data, dtype=float) * self._dd
+                           * (sc.cost * sc.beta**2))
+        if kwargs:
+            self._inner.update_values(**kwargs)
+
+    def solve(self) -> RawResult:
+        return self._scaling.unscale(self._inner.solve())
+
+
+def _same_pattern(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
+    return (M.shape == N.shape and np.array_equal(M.indptr, N.indptr)
+            and np.array_equal(M.indices, N.indices))

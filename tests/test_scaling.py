@@ -1,0 +1,118 @@
+"""The equilibration every program passes through before a solver (forcedist.scaling)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from conftest import PROBLEMS, random_problem
+
+import forcedist as fd
+from forcedist.backends import get_backend
+from forcedist.conic import ProgramBuilder
+from forcedist.layout import Layout
+from forcedist.objectives import get_objective
+from forcedist.scaling import Scaling
+
+FILES = ["quadruped_flat.toml", "humanoid_double_support.toml", "three_finger_grasp.toml"]
+
+
+def _stance(seed: int, **kw) -> fd.DistributionProblem:
+    """A feasible shipped problem (the seed picks which)."""
+    return fd.load_problem(PROBLEMS / FILES[seed % len(FILES)])
+
+
+def _program(problem: fd.DistributionProblem, objective: str = "min_norm"):
+    layout = Layout(problem)
+    obj = get_objective(objective)
+    return layout, obj.build(layout, {})
+
+
+def _kkt_residual(program, x: np.ndarray, z: np.ndarray) -> float:
+    """``||P x + q + Aᵀ z||`` with the full symmetric ``P``."""
+    P = program.P + sp.triu(program.P, k=1).T
+    return float(np.linalg.norm(P @ x + program.q + program.A.T @ z))
+
+
+def test_soc_rows_share_one_factor_and_factors_are_bounded():
+    _, prog = _program(_stance(3, kinds=("soft_finger",)))
+    sc = Scaling.of(prog)
+    row = 0
+    for c in prog.cones:
+        block = sc.row[row : row + c.dim]
+        if c.kind in ("soc", "pow3"):
+            assert np.ptp(block) == 0.0
+        row += c.dim
+    assert np.all(sc.row > 0) and np.all(sc.col > 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_scaled_and_unscaled_solves_agree_and_duals_map_back(seed):
+    """The scaled program's answer, mapped back, is the original program's: same x and
+    objective, and its duals satisfy the original KKT stationarity."""
+    _, prog = _program(_stance(seed, kinds=("point", "surface")))
+    clarabel = get_backend("clarabel")
+    plain = clarabel._solve(prog)
+    scaled = clarabel.solve(prog)
+    assert plain.status == scaled.status == "optimal"
+    scale = np.abs(prog.b).max()
+    # both at the solver's default gap (1e-10): forces agree to about sqrt(gap)
+    assert np.abs(plain.x - scaled.x).max() <= 1e-4 * scale
+    assert scaled.objective == pytest.approx(plain.objective, rel=1e-7)
+    assert _kkt_residual(prog, scaled.x, scaled.z) <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("factor", [1e-3, 1e6])
+def test_a_scaled_load_reaches_the_solver_as_the_same_numbers(factor):
+    """Loads × a: the equilibrated data is identical, so the answer is exactly × a."""
+    problem = _stance(0)
+    _, prog = _program(problem)
+    body = problem.body
+    big = problem.replace(body=fd.Body(mass=body.mass * factor, com=body.com,
+                                       wrench=body.wrench * factor, gravity=body.gravity))
+    _, prog_big = _program(big)
+    a, b = Scaling.of(prog), Scaling.of(prog_big)
+    assert b.beta == pytest.approx(a.beta * factor, rel=1e-12)
+    np.testing.assert_allclose(b.apply(prog_big).b, a.apply(prog).b, rtol=1e-12, atol=1e-15)
+    x = get_backend().solve(prog).x
+    x_big = get_backend().solve(prog_big).x
+    np.testing.assert_allclose(x_big / factor, x, rtol=1e-9, atol=1e-9 * np.abs(x).max())
+
+
+def test_persistent_solver_follows_a_load_change_of_a_million():
+    """A persistent solver keeps D, E; a new right-hand side refreshes β only."""
+    _, prog = _program(_stance(3))
+    solver = get_backend().persistent(prog)
+    first = solver.solve()
+    b = prog.b.copy()
+    b[:6] *= 1e6
+    solver.update_values(b=b)
+    again = solver.solve()
+    fresh = get_backend().solve(type(prog)(prog.P, prog.q, prog.A, b, prog.cones))
+    assert again.status == fresh.status == "optimal"
+    np.testing.assert_allclose(again.x, fresh.x, rtol=1e-8, atol=1e-9 * np.abs(fresh.x).max())
+    np.testing.assert_allclose(again.x / 1e6, first.x, rtol=1e-7, atol=1e-8 * np.abs(first.x).max())
+
+
+def test_shifted_program_keeps_its_magnitude():
+    """A program shifted to its own optimum has zero equilibrium rows; its stated scale
+    keeps the equilibration sane (track re-solves at the reference)."""
+    problem = random_problem(1852)
+    layout, prog = _program(problem)
+    x = get_backend().solve(prog).x
+    shifted = prog.shifted(x[: layout.nx])
+    assert shifted.scale is not None and shifted.scale >= np.abs(x).max()
+    again = get_backend().solve(shifted)
+    assert again.status == "optimal"
+    assert np.abs(again.x).max() <= 1e-6 * np.abs(x).max()
+
+
+def test_empty_program_right_hand_side_falls_back_to_unit_scale():
+    b = ProgramBuilder(2)
+    b.add("nonneg", np.eye(2), np.zeros(2))
+    prog = b.build(np.eye(2), np.array([1.0, -1.0]))
+    sc = Scaling.of(prog)
+    assert sc.beta == 1.0
+    raw = get_backend().solve(prog)
+    assert raw.status == "optimal"
+    np.testing.assert_allclose(raw.x, [-1.0, 0.0], atol=1e-8)
