@@ -85,7 +85,7 @@ def test_stick_regime_nlp_and_convex_program_agree(p321, sol321):
     assert check["ran"] and check["agreed"]
     for solver in ("clarabel", "cvxpy"):
         er = solve_energy(p321, solver=solver)
-        assert er.status == "optimal"
+        assert er.status in ("optimal", "inaccurate")  # inaccurate: the 1e-13 gap asked
         for f_nlp, f_cvx in zip(sol321.forces, er.forces, strict=True):
             assert np.linalg.norm(f_nlp - f_cvx) <= 1e-6 * np.linalg.norm(f_nlp)
 
@@ -203,12 +203,27 @@ def test_no_equilibrium_is_infeasible_with_certificate(p321):
 
 
 def test_ipopt_failure_is_a_status_with_ipopts_message(p321, monkeypatch):
+    # no Ipopt iterations and no recovery: the start is the closest candidate, and it
+    # fails the gate, so the answer is inaccurate with the amounts, never optimal
     monkeypatch.setitem(nlp_module.IPOPT_OPTIONS, "ipopt.max_iter", 0)
+    monkeypatch.setitem(nlp_module.TIGHT_IPOPT_OPTIONS, "ipopt.max_iter", 0)
+    monkeypatch.setattr(nlp_module, "NEWTON_STEPS", 0)
     sol = forcedist.solve(p321)
-    assert sol.status == "solver_error"
+    assert sol.status == "inaccurate"
     assert "Maximum_Iterations_Exceeded" in sol.message
+    assert "force residual" in sol.message or "moment residual" in sol.message
+    assert sol.violation.residual > 1e-8 * 500.0
     d = sol.to_dict()
-    assert d["status"] == "solver_error" and d["held"] is None
+    assert d["status"] == "inaccurate" and d["held"] is None
+    assert d["verification"]["verified"] is False
+
+
+def test_newton_polish_recovers_what_ipopt_did_not_finish(p321, monkeypatch, sol321):
+    monkeypatch.setitem(nlp_module.IPOPT_OPTIONS, "ipopt.max_iter", 0)
+    monkeypatch.setitem(nlp_module.TIGHT_IPOPT_OPTIONS, "ipopt.max_iter", 0)
+    sol = forcedist.solve(p321)
+    assert sol.status == "optimal" and "polish" in sol.extra["ipopt"]["start"]
+    np.testing.assert_allclose(sol.forces, sol321.forces, rtol=1e-7, atol=1e-7 * 500.0)
 
 
 def test_warm_start_reaches_the_same_answer(p321, sol321):
@@ -238,7 +253,7 @@ def test_validation_errors_name_the_field():
         FixtureContact(**base, role="locator", kn=1e9, kt_law="mindlin")
     clamp = FixtureContact(**{**base, "name": "C"}, role="clamp", kt=1e6, clamp_force=10)
     with pytest.raises(InputError, match="locator"):
-        FixtureProblem((clamp,), Workpiece())
+        FixtureProblem((clamp,), Workpiece(mass=0.0))
 
 
 def test_toml_round_trip_and_summary(tmp_path):

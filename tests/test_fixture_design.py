@@ -75,7 +75,7 @@ def test_conic_stage_is_the_rigid_lower_bound():
     if design.status == "optimal":
         assert forcedist.solve(p.with_clamp_forces(design.clamp_forces)).extra["held"]
     else:
-        assert design.status == "infeasible" and "ray" in design.message
+        assert design.status == "inaccurate" and "undecided" in design.message
 
 
 @pytest.fixture(scope="module")
