@@ -1,0 +1,347 @@
+"""min_friction: analytic answers, the least-norm answer at mu_required, not_attained,
+infeasible, and agreement with an independent bisection written here with cvxpy."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from checks import certificate_ok, wrench_residual
+from conftest import PROBLEMS, random_problem
+
+import forcedist as fd
+from forcedist.backends import get_backend
+from forcedist.certificate import find_certificate
+from forcedist.layout import Layout
+
+
+def _min_friction(problem: fd.DistributionProblem) -> fd.Solution:
+    return fd.solve(problem, objective="min_friction")
+
+
+def _with_mu(problem: fd.DistributionProblem, mu: float) -> fd.DistributionProblem:
+    """The same problem with every contact's mu set to ``mu``."""
+    out = []
+    for c in problem.contacts:
+        fields = _init_fields(c)
+        fields["mu"] = mu
+        out.append(type(c)(**fields))
+    return problem.replace(contacts=tuple(out))
+
+
+def _init_fields(c) -> dict:
+    return {f.name: getattr(c, f.name) for f in dataclasses.fields(c) if f.init}
+
+
+def _mass_scale(problem: fd.DistributionProblem) -> float:
+    return float(np.linalg.norm(problem.wrench[:3]))
+
+
+# ----- analytic answers ----------------------------------------------------------------
+def test_tripod_on_a_10_degree_slope_needs_tan_10():
+    sol = _min_friction(fd.load_problem(PROBLEMS / "hexapod_tripod_slope.toml"))
+    assert sol.status == "optimal"
+    assert sol.mu_required == pytest.approx(math.tan(math.radians(10.0)), rel=1e-8)
+    assert np.abs(sol.forces[:, :2]).max() <= 1e-7 * _mass_scale(
+        fd.load_problem(PROBLEMS / "hexapod_tripod_slope.toml"))
+
+
+def test_box_on_wedge_needs_no_friction():
+    problem = fd.load_problem(PROBLEMS / "box_on_wedge.toml")
+    sol = _min_friction(problem)
+    assert sol.status == "optimal" and sol.mu_required == 0.0
+    for c, f in zip(problem.contacts, sol.forces, strict=True):
+        assert f == pytest.approx(2.0 * 9.81 / 1.6 * c.normal, abs=1e-8 * 19.62)
+
+
+def test_humanoid_answer_is_the_least_norm_distribution_at_mu_required():
+    problem = fd.load_problem(PROBLEMS / "humanoid_double_support.toml")
+    sol = _min_friction(problem)
+    assert sol.status == "optimal"
+    mu = sol.mu_required
+    ref = fd.solve(_with_mu(problem, mu), objective="min_norm")
+    assert ref.status == "optimal"
+    F = _mass_scale(problem)
+    assert np.abs(sol.forces - ref.forces).max() <= 1e-6 * F
+    assert wrench_residual(problem, sol) <= 1e-8 * F
+    # mu_required is the threshold: the cones a little lower admit nothing (a certificate
+    # checked by hand), and the forces reach the cone boundary somewhere
+    below = _with_mu(problem, mu * (1 - 1e-6))
+    cert = find_certificate(Layout(below), get_backend(None))
+    assert cert is not None and certificate_ok(below, cert)
+    assert np.nanmax(sol.utilization * np.array([c.mu for c in problem.contacts]) / mu) \
+        == pytest.approx(1.0, abs=1e-6)
+
+
+# ----- not attained and infeasible -----------------------------------------------------
+def _squeeze(tilt: float = 0.0, mass: float = 1.0) -> fd.DistributionProblem:
+    """Two point fingers at x = -+0.05 m pressing towards each other on a body of
+    ``mass`` kg; normals tilted by ``tilt`` [rad] downwards (a wedge opening upwards)."""
+    contacts = []
+    for side in (-1.0, 1.0):
+        n = np.array([-side * math.cos(tilt), 0.0, math.sin(tilt)])
+        contacts.append(fd.PointContact(name=f"f{int(side)}", position=[0.05 * side, 0, 0],
+                                        normal=n, mu=0.5))
+    return fd.DistributionProblem(tuple(contacts), fd.Body(mass=mass, com=[0.0, 0.0, 0.0]))
+
+
+def test_two_finger_squeeze_is_not_attained_and_fn_max_attains_it():
+    sol = _min_friction(_squeeze())
+    assert sol.status == "not_attained"
+    assert sol.mu_required == pytest.approx(0.0, abs=1e-11)
+    assert (sol.attained_with or sol.info.get("attained_with")) == "fn_max"
+    assert "grows without bound" in sol.message and "fn_max" in sol.message
+    # with fn_max the squeeze is finite: mu* = (m g / 2) / fn_max
+    bounded = _squeeze().replace(contacts=tuple(
+        fd.PointContact(name=c.name, position=c.position, normal=c.normal, mu=c.mu,
+                        fn_max=50.0) for c in _squeeze().contacts))
+    sol = _min_friction(bounded)
+    assert sol.status == "optimal"
+    assert sol.mu_required == pytest.approx(9.81 / 2 / 50.0, rel=1e-8)
+
+
+def test_tilted_squeeze_approaches_the_tangent_of_its_tilt():
+    # normals tilted up (a wedge opening upwards): it holds the body without friction
+    sol = _min_friction(_squeeze(tilt=0.2))
+    assert sol.status == "optimal" and sol.mu_required == 0.0
+    # normals tilted down (a wedge opening downwards): every finite squeeze needs
+    # mu > tan(0.2), approached as the squeeze grows
+    sol = _min_friction(_squeeze(tilt=-0.2))
+    assert sol.status == "not_attained"
+    assert sol.mu_required == pytest.approx(math.tan(0.2), rel=1e-8)
+
+
+def test_load_no_normal_force_can_balance_is_infeasible_with_a_half_space_certificate():
+    problem = fd.load_problem(PROBLEMS / "infeasible_stance.toml")
+    sol = _min_friction(problem)
+    assert sol.status == "infeasible"
+    assert sol.certificate is not None and sol.certificate.verified
+    assert certificate_ok(_with_mu(problem, 1e9), sol.certificate)
+
+
+# ----- scale invariance ----------------------------------------------------------------
+@pytest.mark.parametrize("load, length", [(1e-3, 1.0), (1e6, 1.0), (1.0, 1e-3), (1.0, 1e3),
+                                          (1e6, 1e3), (1e-3, 1e-3)])
+def test_mu_required_is_scale_invariant(load, length):
+    problem = fd.load_problem(PROBLEMS / "humanoid_double_support.toml")
+    base = _min_friction(problem).mu_required
+    sol = _min_friction(_scaled(problem, load, length))
+    assert sol.status == "optimal"
+    assert sol.mu_required == pytest.approx(base, rel=1e-8)
+
+
+def _scaled(problem: fd.DistributionProblem, load: float, length: float):
+    contacts = []
+    for c in problem.contacts:
+        fields = _init_fields(c)
+        for key in ("position", "vertices"):
+            if key in fields and fields[key] is not None:
+                fields[key] = np.asarray(fields[key]) * length
+        for key in ("fn_min", "fn_max"):
+            if key in fields:
+                fields[key] = fields[key] * load
+        if "torsion" in fields:
+            fields["torsion"] = fields["torsion"] * length
+        contacts.append(type(c)(**fields))
+    b = problem.body
+    body = fd.Body(mass=b.mass * load, com=np.asarray(b.com) * length,
+                   gravity=b.gravity, wrench=np.r_[b.wrench[:3] * load,
+                                                   b.wrench[3:] * load * length])
+    return problem.replace(contacts=tuple(contacts), body=body)
+
+
+# ----- agreement with an independent bisection -----------------------------------------
+@dataclass
+class Reference:
+    """The independent answer: status and mu."""
+
+    status: str
+    mu: float | None
+
+
+class FeasibilityModel:
+    """``exists f: balance, cones at mu, bounds`` in world coordinates with cvxpy.
+
+    Atoms: a point force per point contact and per surface vertex; a force and a torsional
+    moment for a soft finger, whose cone is ``||(f_t / mu, m / gamma)|| <= fn``.  The
+    parameter is ``1 / mu``; the objective is the total normal force.
+    """
+
+    def __init__(self, problem: fd.DistributionProblem) -> None:
+        o = problem.reference_point
+        w = problem.wrench
+        self.inv_mu = cp.Parameter(nonneg=True)
+        force_sum, moment_sum = 0, 0
+        cons, normal_total = [], 0
+        self.atoms: list = []
+        for c in problem.contacts:
+            n = np.asarray(c.normal, dtype=float)
+            t1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+            t1 /= np.linalg.norm(t1)
+            t2 = np.cross(n, t1)
+            T = np.vstack([t1, t2])
+            points = c.vertices if c.type == "surface" else [c.position]
+            fn_contact = 0
+            for p in points:
+                f = cp.Variable(3)
+                fn = n @ f
+                force_sum = force_sum + f
+                moment_sum = moment_sum + cp.hstack(_cross(np.asarray(p) - o, f))
+                if c.type == "soft_finger":
+                    m = cp.Variable()
+                    moment_sum = moment_sum + m * n
+                    cons.append(cp.SOC(fn, cp.hstack([self.inv_mu * (T @ f), m / c.torsion])))
+                    self.atoms.append((f, m, n, T, c.torsion))
+                else:
+                    cons.append(cp.SOC(fn, self.inv_mu * (T @ f)))
+                    self.atoms.append((f, None, n, T, None))
+                fn_contact = fn_contact + fn
+            if c.fn_min > 0:
+                cons.append(fn_contact >= c.fn_min)
+            if math.isfinite(c.fn_max):
+                cons.append(fn_contact <= c.fn_max)
+            normal_total = normal_total + fn_contact
+        self.F = max(float(np.linalg.norm(w[:3])), 1e-300)
+        self.balance = [force_sum + w[:3] == 0, moment_sum + w[3:] == 0]
+        cons += self.balance
+        self.prob = cp.Problem(cp.Minimize(normal_total / self.F), cons)
+
+    def feasible(self, mu: float) -> bool | None:
+        """True / False, or None when the solver does not decide."""
+        self.inv_mu.value = 1.0 / mu  # 0 for mu = inf: half-spaces fn >= 0
+        try:
+            self.prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
+                            tol_feas=1e-12, max_iter=400)
+        except cp.SolverError:
+            return None
+        if self.prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            # feasible only if the distribution checks: balance and cones to 1e-9 F
+            return self.violation() <= 1e-9 * self.F
+        if self.prob.status == cp.INFEASIBLE:
+            return False
+        return None
+
+    def violation(self) -> float:
+        """Largest balance residual [N] or cone violation [N] of the last solution."""
+        worst = max(float(np.abs(c.violation()).max()) for c in self.balance)
+        for f, m, n, T, gamma in self.atoms:
+            fv, fn = f.value, float(n @ f.value)
+            ft = np.linalg.norm(T @ fv) * float(self.inv_mu.value)
+            tors = 0.0 if m is None else float(m.value) / gamma
+            worst = max(worst, math.hypot(ft, tors) - fn)
+        return worst
+
+    def total_normal(self, mu: float) -> float | None:
+        return self.prob.value * self.F if self.feasible(mu) else None
+
+
+def _cross(a: np.ndarray, f: cp.Variable) -> list:
+    return [a[1] * f[2] - a[2] * f[1], a[2] * f[0] - a[0] * f[2], a[0] * f[1] - a[1] * f[0]]
+
+
+def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) -> Reference:
+    """Bisection of the feasibility problem on mu in [0, 1e8]; not attained when the least
+    total normal force grows tenfold between mu* + 1e-2 w and mu* + 1e-4 w."""
+    model = FeasibilityModel(problem)
+    half_spaces = model.feasible(math.inf)
+    if half_spaces is None:
+        return Reference("undecided", None)
+    if not half_spaces:
+        return Reference("infeasible", None)
+    hi = 1.0
+    while not model.feasible(hi):
+        hi *= 10.0
+        if hi > 1e8:
+            return Reference("infeasible", None)
+    lo = 0.0
+    if model.feasible(1e-9):  # then mu* <= 1e-9: no friction is needed (to the tolerance)
+        hi = 1e-9
+    while hi - lo > tol * max(hi, 1e-3):
+        mid = math.sqrt(lo * hi) if lo > 0 and hi > 4 * lo else 0.5 * (lo + hi)
+        ok = model.feasible(mid)
+        if ok is None:  # a level the solver cannot decide: stop with the bracket
+            break
+        lo, hi = (lo, mid) if ok else (mid, hi)
+    mu = 0.0 if hi <= 1e-9 else hi
+    width = max(mu, 1e-3)
+    sums = [model.total_normal(mu + frac * width) for frac in (1e-2, 1e-4)]
+    if sums[0] is not None and (sums[1] is None or sums[1] > 10.0 * sums[0]):
+        return Reference("not_attained", mu)
+    return Reference("optimal", mu)
+
+
+def _grasp(seed: int) -> fd.DistributionProblem:
+    """Random fingers around a small body, normals pointing inwards (squeezes exist)."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 5))
+    contacts = []
+    for i in range(n):
+        az = 2 * math.pi * i / n + rng.uniform(-0.3, 0.3)
+        el = rng.uniform(-0.4, 0.4)
+        d = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        kw = dict(name=f"g{i}", position=0.05 * d, normal=-d, mu=0.5)
+        if rng.uniform() < 0.3:
+            kw["fn_max"] = rng.uniform(20.0, 200.0)
+        if rng.uniform() < 0.3:
+            contacts.append(fd.SoftFingerContact(torsion=rng.uniform(0.005, 0.02), **kw))
+        else:
+            contacts.append(fd.PointContact(**kw))
+    body = fd.Body(mass=rng.uniform(0.2, 2.0), com=rng.uniform(-0.01, 0.01, 3),
+                   wrench=np.r_[rng.normal(0, 1.0, 3), rng.normal(0, 0.02, 3)])
+    return fd.DistributionProblem(tuple(contacts), body)
+
+
+def agreement_problem(i: int) -> fd.DistributionProblem:
+    """Problem ``i`` of the agreement set: stances of every contact kind, with and
+    without bounds, feasible and not, and grasps."""
+    variant = i % 8
+    kinds = [("point",), ("soft_finger",), ("surface",), ("point", "soft_finger", "surface")]
+    if variant == 7:
+        return _grasp(i)
+    return random_problem(10_000 + i, kinds=kinds[variant % 4], bounds=variant in (1, 4, 6),
+                          com_spread=(0.5, 0.9, 1.3)[variant % 3])
+
+
+TOLERANCE = {"optimal": 1e-8, "not_attained": 1e-6}
+"""|Δμ| / max(μ*, 1e-3) allowed.  An infimum only approached is a boundary case: the
+reference's bisection ends where the forces it needs (~ F / (μ - μ*)) defeat the solver."""
+
+
+def _agreement(indices) -> None:
+    counts: dict[str, int] = {}
+    failures, disagreements = [], []
+    for i in indices:
+        problem = agreement_problem(i)
+        sol = _min_friction(problem)
+        ref = reference_min_friction(problem)
+        key = f"{sol.status}/{ref.status}"
+        counts[key] = counts.get(key, 0) + 1
+        if sol.status in ("inaccurate", "solver_error"):
+            failures.append((i, sol.status, sol.message))
+            continue
+        if ref.status == "undecided":
+            continue
+        if sol.status != ref.status or (sol.status in ("optimal", "not_attained") and abs(
+                sol.mu_required - ref.mu) > TOLERANCE[sol.status] * max(ref.mu, 1e-3)):
+            disagreements.append((i, sol.status, ref.status, sol.mu_required, ref.mu))
+    n = len(list(indices))
+    print(f"\nmin_friction agreement on {n} problems (library/reference): "
+          + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+          + f"; failures {len(failures)}, disagreements {len(disagreements)}")
+    for f in failures:
+        print("  failure", f)
+    assert not disagreements, disagreements[:10]
+    assert len(failures) <= 0.005 * n
+
+
+def test_agreement_with_independent_bisection_ci_sample():
+    _agreement(range(0, 500, 10))
+
+
+@pytest.mark.slow
+def test_agreement_with_independent_bisection_500():
+    _agreement(range(500))
