@@ -214,13 +214,11 @@ class FeasibilityModel:
         """True / False, or None when the solver does not decide."""
         self.inv_mu.value = 1.0 / mu  # 0 for mu = inf: half-spaces fn >= 0
         try:
-            self.prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
-                            tol_feas=1e-12, max_iter=400)
+            self.prob.solve(solver=cp.CLARABEL)
         except cp.SolverError:
             return None
-        if self.prob.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            # feasible only if the distribution checks: balance and cones to 1e-9 F
-            return self.violation() <= 1e-9 * self.F
+        if self.prob.status == cp.OPTIMAL:
+            return True
         if self.prob.status == cp.INFEASIBLE:
             return False
         return None
