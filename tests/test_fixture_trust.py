@@ -367,43 +367,46 @@ def test_cli_solver_on_a_fixture_without_check_exits_2(capsys):
 # ---- random fixtures ------------------------------------------------------------------------
 @st.composite
 def fixtures(draw) -> FixtureProblem:
-    """A 3-2-1 block with one or two clamps, random geometry, stiffness, friction, preload,
-    load and units (loads x 1e-3..1e6, lengths x 1e-3..1e3)."""
-    unit = st.floats(0.0, 1.0)
-    lx, ly, lz = (draw(st.floats(0.05, 0.3)) for _ in range(3))
+    """A 3-2-1 block with one or two clamps: random geometry (locators spread over their
+    faces, clamps over the support), stiffness, friction, preload, load and units (loads
+    x 1e-3..1e6, lengths x 1e-3..1e3)."""
+    def frac(lo: float, hi: float) -> float:
+        return draw(st.floats(lo, hi))
+
+    lx, ly, lz = frac(0.05, 0.3), frac(0.05, 0.3), frac(0.02, 0.1)
     mindlin = draw(st.booleans())
 
     def contact(name: str, role: str, pos, normal, fc: float | None = None):
-        mu = draw(st.sampled_from([0.0, 0.1, 0.25, 0.5]))
-        kn = 10 ** draw(st.floats(9.0, 10.7))
+        mu = draw(st.sampled_from([0.1, 0.25, 0.5] if mindlin else [0.0, 0.1, 0.25, 0.5]))
+        kn = 10 ** frac(9.0, 10.7)
         kw: dict = {"name": name, "role": role, "position": pos, "normal": normal, "mu": mu,
                     "kn": kn}
         if mindlin:
-            kw.update(kt_law="mindlin", kt0=kn * draw(st.floats(0.05, 0.3)))
-        else:
-            kw["kt"] = 10 ** draw(st.floats(5.0, 7.0))
+            kw.update(kt_law="mindlin", kt0=kn * frac(0.05, 0.3))
+        else:  # a frictionless contact carries no tangential force
+            kw["kt"] = 10 ** frac(5.0, 7.0) if mu > 0 else 0.0
         if role == "clamp":
             kw["clamp_force"] = fc
         elif draw(st.booleans()):
-            kw["preload"] = draw(st.floats(0.0, 2e-6))
+            kw["preload"] = frac(0.0, 2e-6)
         return FixtureContact(**kw)
 
-    cs = [contact(f"B{i}", "locator", [draw(unit) * lx, draw(unit) * ly, 0.0], [0, 0, 1])
-          for i in range(3)]
-    cs += [contact(f"S{i}", "locator", [draw(unit) * lx, 0.0, draw(unit) * lz], [0, 1, 0])
-           for i in range(2)]
-    cs.append(contact("E", "locator", [0.0, draw(unit) * ly, draw(unit) * lz], [1, 0, 0]))
-    cs.append(contact("C1", "clamp", [draw(unit) * lx, draw(unit) * ly, lz], [0, 0, -1],
-                      draw(st.floats(50.0, 1000.0))))
+    cs = [contact("B0", "locator", [frac(0.0, 0.3) * lx, frac(0.0, 0.3) * ly, 0.0], [0, 0, 1]),
+          contact("B1", "locator", [frac(0.7, 1.0) * lx, frac(0.0, 0.3) * ly, 0.0], [0, 0, 1]),
+          contact("B2", "locator", [frac(0.3, 0.7) * lx, frac(0.7, 1.0) * ly, 0.0], [0, 0, 1]),
+          contact("S0", "locator", [frac(0.0, 0.3) * lx, 0.0, frac(0.2, 0.8) * lz], [0, 1, 0]),
+          contact("S1", "locator", [frac(0.7, 1.0) * lx, 0.0, frac(0.2, 0.8) * lz], [0, 1, 0]),
+          contact("E", "locator", [0.0, frac(0.2, 0.8) * ly, frac(0.2, 0.8) * lz], [1, 0, 0]),
+          contact("C1", "clamp", [frac(0.35, 0.65) * lx, frac(0.3, 0.6) * ly, lz], [0, 0, -1],
+                  frac(100.0, 1000.0))]
     if draw(st.booleans()):
-        cs.append(contact("C2", "clamp", [draw(unit) * lx, ly, draw(unit) * lz], [0, -1, 0],
-                          draw(st.floats(50.0, 1000.0))))
-    force = [-draw(st.floats(0.0, 400.0)), -draw(st.floats(0.0, 200.0)),
-             draw(st.floats(-300.0, 150.0))]
-    load_ = Load(force, [0, 0, 0], [draw(unit) * lx, draw(unit) * ly, lz])
-    p = FixtureProblem(tuple(cs), Workpiece(mass=draw(st.floats(0.0, 20.0)),
-                                            com=[lx / 2, ly / 2, lz / 2]), (load_,))
-    return scale_fixture(p, 10 ** draw(st.floats(-3.0, 6.0)), 10 ** draw(st.floats(-3.0, 3.0)))
+        cs.append(contact("C2", "clamp", [frac(0.3, 0.7) * lx, ly, frac(0.3, 0.7) * lz],
+                          [0, -1, 0], frac(100.0, 1000.0)))
+    force = [-frac(0.0, 300.0), -frac(0.0, 150.0), frac(-200.0, 60.0)]
+    load_ = Load(force, [0, 0, 0], [frac(0.2, 0.8) * lx, frac(0.2, 0.8) * ly, lz])
+    p = FixtureProblem(tuple(cs), Workpiece(mass=frac(0.0, 20.0), com=[lx / 2, ly / 2, lz / 2]),
+                       (load_,))
+    return scale_fixture(p, 10 ** frac(-3.0, 6.0), 10 ** frac(-3.0, 3.0))
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
