@@ -14,7 +14,14 @@ from forcedist.rolling import analyse
 from forcedist.rolling.analysis import newton_euler_residual, problem_space
 from forcedist.rolling.builders import floor_wall, incline, random_eccentric_groove, v_groove
 from forcedist.rolling.contact_space import contact_space, tangent_basis
-from forcedist.rolling.coulomb import cone_interval, coulomb_interval, in_cone, rolling_forces
+from forcedist.rolling.coulomb import (
+    cone_interval,
+    coulomb_interval,
+    in_cone,
+    intersect,
+    rolling_forces,
+    squeeze_interval,
+)
 from forcedist.rolling.limits import _Geometry, ss_roots, ss_roots_grid, ss_roots_resultant
 
 
@@ -218,7 +225,8 @@ def _direct_scenario(sp, normals, mus, scenario, u):
 @pytest.mark.parametrize(("seed", "skip", "count"), [(12345, 238, 12), (2024, 6, 14)])
 def test_clustered_ss_roots_are_all_found(seed, skip, count):
     """Cases whose SS roots cluster within 1e-2 rad in phi (pairs even share phi): the
-    resultant alone merges some; the union with the grid route recovers all of them."""
+    resultant alone may merge some (it depends on the LAPACK build); the union with the
+    grid route recovers all of them."""
     rng = np.random.default_rng(seed)
     for _ in range(skip + 1):
         p = random_eccentric_groove(rng, mu_range=(0.0, 2.0), spin_range=(-80, 80),
@@ -227,7 +235,7 @@ def test_clustered_ss_roots_are_all_found(seed, skip, count):
     alone, _ = ss_roots_resultant(geo)
     roots, _ = ss_roots(geo)
     grid = ss_roots_grid(geo, n=301)
-    assert len(alone) < len(roots) == len(grid) == count
+    assert len(alone) <= len(roots) == len(grid) == count
     for a in grid:
         assert min(np.abs(np.angle(np.exp(1j * (a - b)))).max() for b in roots) <= 1e-6
 
@@ -354,17 +362,36 @@ def _groove_threshold_by_hand(theta: float, tilt: float, g: float = 9.81) -> flo
 
 @pytest.mark.parametrize("theta_deg", [15.0, 45.0, 70.0])
 def test_uniform_groove_interval_opens_at_the_hand_computed_friction(theta_deg):
+    """The exact cones meet from the hand-computed friction on; under the point-interval
+    rule (a squeeze within 1e-8 F of both cones counts) the interval opens earlier by at
+    most ``1e-8 F / fn`` in mu (``fn`` the normal force there)."""
     theta, tilt = math.radians(theta_deg), math.radians(10.0)
     space = problem_space(v_groove(theta, 0.1, tilt))  # the dynamics do not depend on mu
     rf = rolling_forces(space, np.array([0.0, 1.0, 0.0]))
-    lo, hi = 0.0, 1.0
-    while hi - lo > 1e-12:
-        mid = 0.5 * (lo + hi)
-        empty = coulomb_interval(rf, space.normals, np.array([mid, mid])) is None
-        lo, hi = (mid, hi) if empty else (lo, mid)
-    assert abs(hi - _groove_threshold_by_hand(theta, tilt)) <= 1e-9
-    assert analyse(v_groove(theta, hi * (1 + 1e-9), tilt)).interval is not None
-    assert analyse(v_groove(theta, hi * (1 - 1e-9), tilt)).interval is None
+    F = 9.81  # force scale m |g|
+
+    def threshold(opens) -> float:
+        lo, hi = 0.0, 1.0
+        while hi - lo > 1e-12:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if opens(mid) else (mid, hi)
+        return hi
+
+    def exact(mu: float) -> bool:
+        ci = squeeze_interval(rf, space.normals, np.array([mu, mu]), F)
+        return intersect(ci.cones) is not None
+
+    def rule(mu: float) -> bool:
+        return coulomb_interval(rf, space.normals, np.array([mu, mu]), F) is not None
+
+    by_hand = _groove_threshold_by_hand(theta, tilt)
+    mu_exact, mu_rule = threshold(exact), threshold(rule)
+    assert abs(mu_exact - by_hand) <= 1e-9
+    an = analyse(v_groove(theta, mu_exact * (1 + 1e-9), tilt))
+    fn = min(float(an.forces[k] @ space.normals[k]) for k in range(2))
+    assert 0.0 <= mu_exact - mu_rule <= 1e-8 * F / fn * 1.01 + 1e-11
+    assert analyse(v_groove(theta, mu_rule * (1 + 1e-9), tilt)).interval is not None
+    assert analyse(v_groove(theta, mu_rule * (1 - 1e-9), tilt)).interval is None
 
 
 @pytest.mark.parametrize("seed", range(3))

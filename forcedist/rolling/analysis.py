@@ -1,4 +1,4 @@
-"""Realizability of (two-point) rolling: the verdict of DESIGN §9.
+"""Realizability of (two-point) rolling: the verdict of DESIGN §9, statuses and evidence.
 
 - ``not_realizable``: the Coulomb interval is empty (the consistent repelling directions,
   if any, are reported; if none, the first-order analysis finds no way out of rolling).
@@ -6,16 +6,26 @@
   exists (rolling and slipping are both consistent).
 - ``realizable``: otherwise.
 
-Neutral directions (``|rho| <= 1e-9 |g|``) are RR states at the friction limit and never
-count as repelling.  With one surface the same rules apply to the degenerate interval
-(``[0, 0]`` or empty, :mod:`.coulomb`) and the single scenario ``S``.
+Every tolerance is relative to the problem's scales (:func:`scales`): accelerations to
+``a = |g| + |omega|² R``, forces to ``F = m a``, lengths to ``R``.  Neutral directions
+(``|rho| <= 1e-9 a``) are RR states at the friction limit and never count as repelling.
+The Coulomb interval follows the point-interval rule of :mod:`.coulomb`.  With one
+surface the same rules apply to the degenerate interval (``[0, 0]`` or empty) and the
+single scenario ``S``.
+
+Statuses (docs/design.md §Rolling: degeneracies, point-interval rule, evidence):
+``optimal`` when rolling forces exist and the reported ones pass the check of
+:func:`check_forces` (cones, Newton–Euler, rolling constraints, each to 1e-8 of its
+scale); ``infeasible`` when the interval is empty and its
+:class:`~.coulomb.EmptyIntervalEvidence` passes :func:`verify_evidence`; otherwise
+``inaccurate`` (reason ``undecided`` for an unverified empty interval).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -24,11 +34,49 @@ from ..errors import InputError
 from ..solution import Solution, contact_metrics
 from ..wrench import grasp_map
 from .contact_space import ContactSpace, contact_space
-from .coulomb import RollingForces, coulomb_interval, representative_squeeze, rolling_forces
+from .coulomb import (
+    CONE_RTOL,
+    CoulombInterval,
+    EmptyIntervalEvidence,
+    RollingForces,
+    intersect,
+    representative_squeeze,
+    rolling_forces,
+    squeeze_interval,
+    sublevel_interval,
+    violation,
+)
 from .limits import LimitDirection, limit_directions
 from .model import RollingProblem
 
 VERDICTS = ("realizable", "ambiguous", "not_realizable")
+
+CHECK_RTOL = 1e-8
+"""Residual tolerance of the checks relative to their scale (``F``, ``F R``, ``a``) [-]."""
+
+
+@dataclass(frozen=True)
+class Scales:
+    """The problem's scales: ``accel = |g| + |omega|² R`` [m/s²], ``force = m accel`` [N],
+    ``length = R`` [m]."""
+
+    accel: float
+    force: float
+    length: float
+
+
+def scales(problem: RollingProblem) -> Scales:
+    """Acceleration, force and length scales of a rolling problem.
+
+    Gravity and the centripetal / gyroscopic terms (``|omega|² R``) are the accelerations
+    that load the contacts; both are invariant under rotation and relabelling, and under
+    Froude scaling (lengths ``× L``, spin ``× L^-1/2``) ``accel`` is unchanged and
+    ``force`` scales with the mass.
+    """
+    b = problem.body
+    a = float(np.linalg.norm(b.gravity)) + float(problem.omega @ problem.omega) * b.radius
+    a = max(a, np.finfo(float).tiny)
+    return Scales(a, b.mass * a, b.radius)
 
 
 @dataclass
@@ -54,6 +102,10 @@ class RollingAnalysis:
         Scenarios whose root function vanished identically.
     space
         The contact-space dynamics at the instant.
+    coulomb
+        How the interval was decided (point interval, evidence when empty).
+    scales
+        The problem's scales.
     """
 
     interval: tuple[float, float] | None
@@ -64,6 +116,8 @@ class RollingAnalysis:
     verdict: str
     degenerate: list[str]
     space: ContactSpace
+    coulomb: CoulombInterval | None = None
+    scales: Scales | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -80,23 +134,24 @@ def problem_space(problem: RollingProblem) -> ContactSpace:
 
 
 def gravity_scale(problem: RollingProblem) -> float:
-    """``|g|`` [m/s²] for the neutral tolerance (1 if gravity is zero)."""
-    g = float(np.linalg.norm(problem.body.gravity))
-    return g if g > 0 else 1.0
+    """The acceleration scale ``|g| + |omega|² R`` [m/s²] (:func:`scales`)."""
+    return scales(problem).accel
 
 
 def analyse(problem: RollingProblem) -> RollingAnalysis:
     """Coulomb interval, limit directions and verdict of a rolling problem."""
+    sc = scales(problem)
     space = problem_space(problem)
     rf = rolling_forces(space, problem.e_ab)
-    interval = coulomb_interval(rf, problem.normals, problem.mus)
-    weight = problem.body.mass * gravity_scale(problem)
+    names = [s.name for s in problem.surfaces]
+    ci = squeeze_interval(rf, problem.normals, problem.mus, sc.force, names)
+    interval = ci.interval
     if interval is None:
         lam, forces = math.nan, np.full((problem.n, 3), np.nan)
     else:
-        lam = representative_squeeze(interval, weight)
+        lam = representative_squeeze(interval, sc.force)
         forces = rf.at(lam)
-    dirs, degenerate = limit_directions(space, problem.mus, gravity_scale(problem))
+    dirs, degenerate = limit_directions(space, problem.mus, sc.accel, anchors(problem))
     repelling = any(d.consistent and d.label == "repelling" for d in dirs)
     if interval is None:
         verdict = "not_realizable"
@@ -105,7 +160,23 @@ def analyse(problem: RollingProblem) -> RollingAnalysis:
     else:
         verdict = "realizable"
     return RollingAnalysis(interval, lam, forces, rf, dirs, verdict, degenerate, space,
-                           info={"reason": verdict_reason(interval, dirs)})
+                           ci, sc, info={"reason": verdict_reason(interval, dirs)})
+
+
+def anchors(problem: RollingProblem) -> list[np.ndarray]:
+    """Directions fixed to the scene, per contact shape ``(m, 3)`` (where sampled continua
+    of limit directions start, so that the sample turns with the scene).
+
+    Two contacts: from each contact point towards the other one (``e_AB`` at ``A``,
+    ``-e_AB`` at ``B``, so relabelling keeps it).  One contact: gravity, else the mass
+    centre offset, else the angular velocity (the first with a tangential part is used;
+    :func:`.limits.one_slip` falls back to the contact frame).
+    """
+    if problem.n == 2:
+        e = problem.e_ab
+        return [e[None, :], -e[None, :]]
+    b = problem.body
+    return [np.array([b.gravity, b.com_offset, problem.omega], dtype=float)]
 
 
 def verdict_reason(interval: tuple[float, float] | None, dirs: list[LimitDirection]) -> str:
@@ -128,6 +199,13 @@ def newton_euler_residual(problem: RollingProblem, forces: np.ndarray,
 
     Uses the core grasp map of the contacts; an independent check of the solve.
     """
+    return float(np.linalg.norm(np.concatenate(
+        newton_euler_parts(problem, forces, accelerations))))
+
+
+def newton_euler_parts(problem: RollingProblem, forces: np.ndarray,
+                       accelerations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Force [N] and moment [N·m] parts of the Newton–Euler residual (about ``G``)."""
     b = problem.body
     G0 = b.mass_centre
     Gm = grasp_map([a for c in problem.contacts() for a in c.atoms()], G0)
@@ -138,7 +216,115 @@ def newton_euler_residual(problem: RollingProblem, forces: np.ndarray,
     a_G = a_C + np.cross(alpha, e) + np.cross(w, np.cross(w, e))
     inertial = np.concatenate([b.mass * a_G, th @ alpha + np.cross(w, th @ w)])
     applied = np.concatenate([b.mass * b.gravity, np.zeros(3)])
-    return float(np.linalg.norm(Gm @ local + applied - inertial))
+    r = Gm @ local + applied - inertial
+    return r[:3], r[3:]
+
+
+def rolling_residual(problem: RollingProblem, space: ContactSpace,
+                     forces: np.ndarray) -> tuple[float, float, float]:
+    """``(force, moment, slip)`` residuals of forces claimed to keep every contact rolling.
+
+    Force [N] and moment [N·m] parts of Newton–Euler (core grasp map about ``G``) at the
+    accelerations the forces produce, and the largest contact-point acceleration
+    ``|a_C - R alpha × n_k|`` [m/s²] (zero when rolling).
+    """
+    acc = space.accelerations(forces)
+    fr, mr = newton_euler_parts(problem, forces, acc)
+    R = problem.body.radius
+    slip = max(float(np.linalg.norm(acc[:3] - R * np.cross(acc[3:], nk)))
+               for nk in problem.normals)
+    return float(np.linalg.norm(fr)), float(np.linalg.norm(mr)), slip
+
+
+def check_forces(problem: RollingProblem, forces: np.ndarray,
+                 space: ContactSpace | None = None) -> dict[str, float]:
+    """Violation amounts of rolling forces, each divided by its tolerance (``<= 1`` passes).
+
+    Keys ``cone`` (largest cone violation / ``1e-8 F``), ``force`` (Newton–Euler force
+    residual / ``1e-8 F``), ``moment`` (/ ``1e-8 F R``), ``slip`` (contact-point
+    acceleration / ``1e-8 a``).
+    """
+    sc = scales(problem)
+    sp = problem_space(problem) if space is None else space
+    fr, mr, slip = rolling_residual(problem, sp, forces)
+    cone = max(violation(forces[k], problem.normals[k], float(problem.mus[k]))
+               for k in range(problem.n))
+    tol = CHECK_RTOL
+    return {"cone": max(cone, 0.0) / (CONE_RTOL * sc.force), "force": fr / (tol * sc.force),
+            "moment": mr / (tol * sc.force * sc.length), "slip": slip / (tol * sc.accel)}
+
+
+def verify_evidence(problem: RollingProblem, ev: EmptyIntervalEvidence) -> tuple[bool, str]:
+    """Check the evidence of an empty Coulomb interval against the problem itself.
+
+    1. The family is the rolling one: ``base`` and ``base + split direction`` keep both
+       contacts rolling and satisfy Newton–Euler (:func:`rolling_residual`, 1e-8 of the
+       scales); ``direction`` is ``(e_AB, -e_AB)``, the only force change that keeps the
+       accelerations (``D`` has a one-dimensional null space).  One contact: no direction.
+    2. The tolerance is ``1e-8 F`` of this problem.
+    3. Each contact's admitted interval ``{lambda : v_k <= tolerance}`` is recomputed by
+       :func:`.coulomb.sublevel_interval` (closed-form interval algebra, not the search of
+       the analysis); it matches the claimed one, and the recomputed ones do not meet.
+    4. The violations at ``split`` recompute and at least one exceeds the tolerance.
+
+    Returns
+    -------
+    verified, reason
+        ``reason`` names the first failed step (empty when verified).
+    """
+    sc = scales(problem)
+    n = problem.n
+    if (len(ev.contacts) != n or ev.base.shape != (n, 3) or ev.direction.shape != (n, 3)):
+        return False, "evidence does not match the problem's contacts"
+    if not (np.allclose(ev.normals, problem.normals, rtol=0, atol=1e-12)
+            and np.array_equal(ev.mus, problem.mus)):
+        return False, "evidence normals or friction differ from the problem's"
+    if not math.isclose(ev.tolerance, CONE_RTOL * sc.force, rel_tol=1e-12):
+        return False, f"tolerance {ev.tolerance:.3g} N is not 1e-8 F = {CONE_RTOL * sc.force:.3g} N"
+    sp = problem_space(problem)
+    for lam in (0.0, ev.split):
+        fr, mr, slip = rolling_residual(problem, sp, ev.base + lam * ev.direction)
+        if (fr > CHECK_RTOL * sc.force or mr > CHECK_RTOL * sc.force * sc.length
+                or slip > CHECK_RTOL * sc.accel):
+            return False, (f"the forces at lambda = {lam:.6g} N are not rolling forces "
+                           f"(residuals {fr:.3g} N, {mr:.3g} N m, {slip:.3g} m/s^2)")
+    if n == 2:
+        e = problem.e_ab
+        if not np.allclose(ev.direction, [e, -e], rtol=0, atol=1e-12):
+            return False, "direction is not (e_AB, -e_AB)"
+        sv = np.linalg.svd(sp.D, compute_uv=False)
+        if sv[-2] <= 1e-9 * sv[0]:
+            return False, "the rolling forces form more than a one-parameter family"
+    elif np.any(ev.direction != 0):
+        return False, "one contact: the rolling force is unique (direction must be zero)"
+    recomputed = []
+    for k in range(n):
+        iv = sublevel_interval(ev.base[k], ev.direction[k], problem.normals[k],
+                               float(problem.mus[k]), ev.tolerance) if n == 2 else (
+            None if violation(ev.base[k], problem.normals[k], float(problem.mus[k]))
+            > ev.tolerance else (-math.inf, math.inf))
+        claim = ev.admits[k]
+        if (iv is None) != (claim is None) or (iv is not None and not all(
+                _close(x, y, sc.force) for x, y in zip(iv, claim, strict=True))):
+            return False, (f"contact {ev.contacts[k]}: admitted interval recomputes as "
+                           f"{iv}, claimed {claim}")
+        recomputed.append(iv)
+    if intersect(recomputed) is not None:
+        return False, "the admitted intervals meet: the Coulomb interval is not empty"
+    F = ev.base + ev.split * ev.direction
+    v = np.array([violation(F[k], problem.normals[k], float(problem.mus[k]))
+                  for k in range(n)])
+    if not np.allclose(v, ev.violations, rtol=1e-9, atol=1e-9 * ev.tolerance):
+        return False, "violations at the split squeeze do not recompute"
+    if v.max() <= ev.tolerance:
+        return False, "no cone is violated beyond the tolerance at the split squeeze"
+    return True, ""
+
+
+def _close(x: float, y: float, scale: float) -> bool:
+    if math.isinf(x) or math.isinf(y):
+        return x == y
+    return abs(x - y) <= 1e-6 * (scale + abs(x) + abs(y))
 
 
 def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: str | None = None,
@@ -152,16 +338,25 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
     Returns
     -------
     Solution
-        ``status`` ``optimal`` (rolling forces exist: the Coulomb interval is non-empty)
-        or ``infeasible`` (empty interval); ``forces`` the RR forces at the
+        ``status``:
+
+        - ``optimal``: rolling forces exist (the Coulomb interval is non-empty) and the
+          reported ones pass :func:`check_forces`;
+        - ``infeasible``: the interval is empty and its evidence (``extra["evidence"]``,
+          :class:`~.coulomb.EmptyIntervalEvidence`) passes :func:`verify_evidence`;
+        - ``inaccurate``: a check failed (``violation`` amounts in ``info["check"]``;
+          ``message`` starts with ``undecided`` for an unverified empty interval).
+
+        The verdict is the answer in every case.  ``forces`` are the RR forces at the
         representative squeeze (NaN when empty; see
         :func:`.coulomb.representative_squeeze`), ``residual`` the Newton–Euler residual
         of those forces (core grasp map about the mass centre).  ``extra`` carries
         ``coulomb_interval`` (``[lo, hi]`` [N], an unbounded end is JSON ``null``; the whole
-        value is ``null`` when empty), ``verdict``, ``limit_directions`` (one dict per
-        direction: ``scenario``, ``directions``, ``angles``, ``weights``, ``rates``,
-        ``rho``, ``normal_forces``, ``forces``, ``consistent``, ``label``, ``degenerate``),
-        ``squeeze``, ``e_ab`` and ``degenerate``.
+        value is ``null`` when empty), ``coulomb_degenerate`` (a point interval),
+        ``verdict``, ``limit_directions`` (one dict per direction: ``scenario``,
+        ``directions``, ``angles``, ``weights``, ``rates``, ``rho``, ``normal_forces``,
+        ``forces``, ``consistent``, ``label``, ``degenerate``), ``squeeze``, ``e_ab``,
+        ``degenerate``, ``evidence`` (``null`` unless empty) and ``tolerances``.
     """
     for name, value in (("objective", objective), ("cone", cone), ("solver", solver),
                         *options.items()):
@@ -173,32 +368,69 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
     n = problem.n
     contacts = problem.contacts()
     nan = np.full(n, np.nan)
-    status = "optimal" if an.interval is not None else "infeasible"
+    empty = an.interval is None
+    sc = an.scales
+    status, message, evidence = "optimal", "", None
+    check: dict[str, float] = {}
+    if empty:
+        ev = an.coulomb.evidence
+        ok, why = verify_evidence(problem, ev)
+        evidence = replace(ev, verified=ok)
+        an.coulomb = replace(an.coulomb, evidence=evidence)
+        status = "infeasible" if ok else "inaccurate"
+        message = ("empty Coulomb interval: " + evidence.describe() if ok else
+                   f"undecided: the evidence of an empty Coulomb interval did not verify "
+                   f"({why})")
+    else:
+        check = check_forces(problem, an.forces, an.space)
+        if max(check.values()) > 1.0:
+            status = "inaccurate"
+            message = ("rolling forces fail the check (amount / tolerance): "
+                       + ", ".join(f"{k} {v:.3g}" for k, v in check.items()))
+    if an.degenerate:
+        message = "; ".join(m for m in (message, f"degenerate scenarios {an.degenerate}: "
+                                        "a continuum of limit directions; sampled") if m)
     sol = Solution(
         kind="rolling", status=status, objective="rolling_realizability",
         contacts=[c.name for c in contacts], forces=an.forces,
-        moments=np.zeros((n, 3)) if an.interval is not None else np.full((n, 3), np.nan),
+        moments=np.zeros((n, 3)) if not empty else np.full((n, 3), np.nan),
         margins=nan.copy(), utilization=nan.copy(),
         reference_point=problem.body.mass_centre.copy(), solver="closed-form",
-        solve_time_s=elapsed, cone="exact (Coulomb)",
-        message="" if not an.degenerate else
-        f"degenerate scenarios {an.degenerate}: a continuum of limit directions; sampled",
-        info={"analysis": an},
+        solve_time_s=elapsed, cone="exact (Coulomb)", message=message,
+        info={"analysis": an, "check": check, "evidence": evidence},
     )
-    if an.interval is not None:
+    if not empty:
         metrics = contact_metrics(contacts, an.forces, np.zeros((n, 3)))
         sol.margins, sol.utilization = metrics.margins, metrics.utilization
         sol.info["metrics"] = metrics
         acc = an.space.accelerations(an.forces)
         sol.residual = newton_euler_residual(problem, an.forces, acc)
     sol.extra.update({
-        "coulomb_interval": None if an.interval is None else list(an.interval),
+        "coulomb_interval": None if empty else list(an.interval),
+        "coulomb_degenerate": bool(an.coulomb.degenerate),
         "verdict": an.verdict,
         "verdict_reason": an.info["reason"],
         "limit_directions": [d.to_dict() for d in an.directions],
-        "squeeze": an.squeeze if an.interval is not None else None,
-        "squeeze_choice": "interval midpoint (one body weight inside a half-open interval)",
+        "squeeze": None if empty else an.squeeze,
+        "squeeze_choice": "interval midpoint (the force scale F inside a half-open interval)",
         "e_ab": None if problem.e_ab is None else problem.e_ab.tolist(),
         "degenerate": an.degenerate,
+        "evidence": None if evidence is None else evidence.to_dict(),
+        "tolerances": {"force_scale": sc.force, "accel_scale": sc.accel,
+                       "length_scale": sc.length, "cone": CONE_RTOL * sc.force},
     })
     return sol
+
+
+def verify_solution(problem: RollingProblem, sol: Solution) -> bool:
+    """Re-check a rolling Solution's status against the problem (no trust in the analysis).
+
+    ``optimal``: the reported forces pass :func:`check_forces`; ``infeasible``: the
+    evidence passes :func:`verify_evidence`; other statuses claim nothing (``True``).
+    """
+    if sol.status == "optimal":
+        return max(check_forces(problem, sol.forces).values()) <= 1.0
+    if sol.status == "infeasible":
+        ev = sol.info.get("evidence")
+        return ev is not None and verify_evidence(problem, ev)[0]
+    return True

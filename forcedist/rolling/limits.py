@@ -53,10 +53,11 @@ import numpy as np
 
 from . import trig
 from .contact_space import ContactSpace, tangent_basis
-from .coulomb import in_cone
+from .coulomb import CONE_RTOL, violation
 
 NEUTRAL_RTOL = 1e-9
-"""``|rho| <= NEUTRAL_RTOL |g|`` is neutral (an RR state at the friction limit) [-]."""
+"""``|rho| <= NEUTRAL_RTOL a`` is neutral (an RR state at the friction limit) [-]; ``a`` is
+the problem's acceleration scale ``|g| + |omega|² R``."""
 
 LABELS = ("repelling", "attracting", "neutral")
 
@@ -95,7 +96,8 @@ class LimitDirection:
     accelerations
         ``(a_C, alpha)`` [m/s², rad/s²], shape ``(6,)``.
     consistent
-        Every normal force ``>= 0`` and every rolling force in its cone.
+        Every normal force ``>= -1e-8 F`` and every rolling force in its cone to
+        ``1e-8 F`` (``F = m a``, the force scale; the gate's cone tolerance).
     label
         ``repelling`` (``rho > 0``), ``attracting`` (``rho < 0``) or ``neutral``.
     """
@@ -144,7 +146,7 @@ class LimitDirection:
 
 
 def label_of(rho: float, gscale: float) -> str:
-    """``repelling`` / ``attracting`` / ``neutral`` (``|rho| <= 1e-9 |g|``)."""
+    """``repelling`` / ``attracting`` / ``neutral`` (``|rho| <= 1e-9 a``, ``a = gscale``)."""
     if abs(rho) <= NEUTRAL_RTOL * gscale:
         return "neutral"
     return "repelling" if rho > 0 else "attracting"
@@ -153,11 +155,32 @@ def label_of(rho: float, gscale: float) -> str:
 class _Geometry:
     """Normals, tangent bases and friction of the contacts."""
 
-    def __init__(self, space: ContactSpace, mus: np.ndarray) -> None:
+    def __init__(self, space: ContactSpace, mus: np.ndarray,
+                 anchors: list[np.ndarray] | None = None, gscale: float = 1.0) -> None:
         self.space = space
         self.n = space.normals
         self.mu = np.asarray(mus, dtype=float)
         self.t = [tangent_basis(nk) for nk in self.n]
+        self.ftol = CONE_RTOL * float(space.M[0, 0]) * gscale
+        self.ref = [0.0 if anchors is None else self._angle(k, anchors[k])
+                    for k in range(len(self.n))]
+
+    def _angle(self, k: int, candidates: np.ndarray) -> float:
+        """Angle [rad] in contact ``k``'s basis of the first candidate with a tangential
+        part (0 when none has one: the contact frame)."""
+        t1, t2 = self.t[k]
+        for c in np.atleast_2d(candidates):
+            size = float(np.linalg.norm(c))
+            x, y = float(c @ t1), float(c @ t2)
+            if size > 0 and np.hypot(x, y) > 1e-9 * size:
+                return float(np.arctan2(y, x))
+        return 0.0
+
+    def consistent(self, forces: np.ndarray, rolling: list[int]) -> bool:
+        """Normal forces ``>= -ftol`` and rolling forces in their cones to ``ftol``."""
+        ok = all(float(forces[k] @ self.n[k]) >= -self.ftol for k in range(len(self.n)))
+        return ok and all(violation(forces[k], self.n[k], float(self.mu[k])) <= self.ftol
+                          for k in rolling)
 
     def u(self, k: int, phi: np.ndarray) -> np.ndarray:
         """Slip directions ``(..., 3)`` of contact ``k`` at angles ``phi``."""
@@ -205,8 +228,8 @@ def one_slip(geo: _Geometry, j: int, gscale: float) -> tuple[list[LimitDirection
     ref = float(np.linalg.norm(S) * (1 + mu) ** 2 * np.linalg.norm(c))
     roots = trig.real_roots(coeffs, ref=ref)
     degenerate = roots is None
-    if degenerate:
-        roots = 2 * np.pi * np.arange(12) / 12
+    if degenerate:  # 12 samples of the continuum, starting at the contact's anchor
+        roots = geo.ref[j] + 2 * np.pi * np.arange(12) / 12
     out = []
     for phi in roots:
         d = _one_slip_direction(geo, j, float(phi), c, S, gscale)
@@ -234,10 +257,7 @@ def _one_slip_direction(geo: _Geometry, j: int, phi: float, c: np.ndarray, S: np
     s = space.slip_rates(forces)
     g = s[j] - (s[j] @ n) * n
     rho = float(g @ u)
-    consistent = bool(N >= 0.0)
-    if space.n == 2:
-        i = 1 - j
-        consistent = consistent and in_cone(forces[i], geo.n[i], float(geo.mu[i]))
+    consistent = geo.consistent(forces, [1 - j] if space.n == 2 else [])
     scenario = "S" if space.n == 1 else ("RS" if j == 1 else "SR")
     return LimitDirection(
         scenario=scenario, directions=u[None, :], angles=np.array([phi]),
@@ -400,11 +420,12 @@ def ss_roots_grid(geo: _Geometry, n: int = 181) -> np.ndarray:
 
 def dedup_pairs(x: np.ndarray, tol: float = 1e-6) -> np.ndarray:
     """Distinct angle pairs (mod 2 pi), shape ``(r, 2)``, sorted."""
-    keep: list[np.ndarray] = []
+    keep = np.zeros((0, 2))
     for p in x[np.lexsort((x[:, 1], x[:, 0]))] if len(x) else []:
-        if all(np.abs(np.angle(np.exp(1j * (p - k)))).max() > tol for k in keep):
-            keep.append(p)
-    return np.array(keep).reshape(-1, 2)
+        gap = np.abs(np.angle(np.exp(1j * (p[None, :] - keep)))).max(axis=1)
+        if not (gap <= tol).any():
+            keep = np.vstack([keep, p])
+    return keep
 
 
 def ss_roots_sampled(geo: _Geometry, count: int = 12) -> np.ndarray:
@@ -416,16 +437,17 @@ def ss_roots_sampled(geo: _Geometry, count: int = 12) -> np.ndarray:
     Otherwise (a common factor) the dense-grid route :func:`ss_roots_grid`.
     """
     a = 2 * np.pi * np.arange(count) / count
-    probe = _ss_parts(geo, a[:, None], a[None, :])
+    aA, aB = geo.ref[0] + a, geo.ref[1] + a  # samples start at the contacts' anchors
+    probe = _ss_parts(geo, aA[:, None], aB[None, :])
     zero1 = np.abs(probe["P1"]).max() <= trig.ZERO_RTOL * probe["ref1"].max()
     zero2 = np.abs(probe["P2"]).max() <= trig.ZERO_RTOL * probe["ref2"].max()
     if zero1 and zero2:
-        return np.array([(x, y) for x in a for y in a])
+        return np.array([(x, y) for x in aA for y in aB])
     if not (zero1 or zero2):
         return ss_roots_grid(geo)
     out = []
     grid = 2 * np.pi * np.arange(16) / 16
-    for x in a:
+    for x in (aA if zero1 else aB):
         if zero1:  # P2(x, psi) = 0
             vals = _ss_parts(geo, np.full(16, x), grid)["P2"]
         else:  # P1(phi, x) = 0
@@ -437,14 +459,64 @@ def ss_roots_sampled(geo: _Geometry, count: int = 12) -> np.ndarray:
     return np.array(out).reshape(-1, 2)
 
 
+def ss_roots_separable(geo: _Geometry) -> tuple[np.ndarray, bool]:
+    """Roots of ``P1 = P2 = 0`` when a contact is frictionless (``mu = 0``).
+
+    Its force ``N n`` does not depend on its slip angle, so the other contact's function
+    depends on the other angle alone: with ``mu_B = 0``, ``P1 = P1(phi)`` (degree 2) and
+    ``P2(phi, .)`` has degree 1 in ``psi``; with ``mu_A = 0`` the same with the roles
+    exchanged.  All roots of the one-variable function, then for each all roots of the
+    other one (:func:`.trig.real_roots`).  The resultant route cannot be used with
+    ``mu_B = 0`` (``P1`` is constant in ``psi``, so the resultant vanishes identically).
+
+    Returns
+    -------
+    roots, degenerate
+        ``degenerate`` when a function vanishes identically (a continuum: every slip angle
+        of a frictionless contact whose slip does not accelerate); then that angle is
+        sampled at 12 angles from the contact's anchor.
+    """
+    grid = 2 * np.pi * np.arange(16) / 16
+    first = 1 if geo.mu[1] == 0.0 else 0  # the contact whose angle the other's P omits
+    key, other = ("P1", "P2") if first == 1 else ("P2", "P1")
+    ref_key, ref_other = ("ref1", "ref2") if first == 1 else ("ref2", "ref1")
+
+    def parts(a: np.ndarray, b: np.ndarray) -> dict[str, np.ndarray]:
+        """``_ss_parts`` with the free contact's angle ``a`` and the frictionless one's ``b``."""
+        return _ss_parts(geo, a, b) if first == 1 else _ss_parts(geo, b, a)
+
+    p = parts(grid, np.zeros(16))
+    coeffs, _ = trig.fourier(p[key], 2)
+    free = trig.real_roots(coeffs, ref=float(p[ref_key].max()))
+    degenerate = free is None
+    if degenerate:
+        free = geo.ref[1 - first] + 2 * np.pi * np.arange(12) / 12
+    out: list[tuple[float, float]] = []
+    for a in free:
+        q = parts(np.full(16, a), grid)
+        coeffs, _ = trig.fourier(q[other], 2)
+        roots = trig.real_roots(coeffs, ref=float(q[ref_other].max()))
+        if roots is None:
+            degenerate = True
+            roots = geo.ref[first] + 2 * np.pi * np.arange(12) / 12
+        out += [(a, b) if first == 1 else (b, a) for b in roots]
+    return np.array(out).reshape(-1, 2), degenerate
+
+
 def ss_roots(geo: _Geometry) -> tuple[np.ndarray, bool]:
     """Every root of ``P1 = P2 = 0`` on the torus, shape ``(r, 2)``, and the degenerate flag.
 
     The union of the resultant route (complete for isolated, well-separated roots,
     tangential ones included) and the dense-grid route (robust where roots cluster and the
-    resultant's roots are ill-conditioned).  Degenerate (identically vanishing resultant):
-    :func:`ss_roots_sampled`.
+    resultant's roots are ill-conditioned).  A frictionless contact:
+    :func:`ss_roots_separable` (exact) instead of the resultant.  Degenerate (identically
+    vanishing resultant): :func:`ss_roots_sampled`.
     """
+    if (geo.mu == 0.0).any():
+        roots, degenerate = ss_roots_separable(geo)
+        if degenerate:
+            return dedup_pairs(np.mod(roots, 2 * np.pi)), True
+        return dedup_pairs(np.vstack([np.mod(roots, 2 * np.pi), ss_roots_grid(geo)])), False
     info: dict = {}
     roots, degenerate = ss_roots_resultant(geo, info)
     if degenerate:
@@ -489,7 +561,7 @@ def _ss_direction(geo: _Geometry, phi: float, psi: float, gscale: float
     return LimitDirection(
         scenario="SS", directions=u, angles=np.array([phi, psi]), weights=weights,
         rates=rates, rho=rho, forces=forces, normal_forces=np.array([NA, NB]),
-        accelerations=sp.accelerations(forces), consistent=bool(NA >= 0 and NB >= 0),
+        accelerations=sp.accelerations(forces), consistent=geo.consistent(forces, []),
         label=label_of(rho, gscale),
         info={"slip_rate": g,
               "parallel_residual": float(max(np.linalg.norm(_cross(g[k], u[k]))
@@ -497,9 +569,20 @@ def _ss_direction(geo: _Geometry, phi: float, psi: float, gscale: float
     )
 
 
-def limit_directions(space: ContactSpace, mus: np.ndarray, gscale: float
+def limit_directions(space: ContactSpace, mus: np.ndarray, gscale: float,
+                     anchors: list[np.ndarray] | None = None
                      ) -> tuple[list[LimitDirection], list[str]]:
     """Every limit direction of every slipping scenario.
+
+    Parameters
+    ----------
+    space, mus
+        The contact-space dynamics and friction coefficients.
+    gscale
+        Acceleration scale ``a`` [m/s²] of the neutral and consistency tolerances.
+    anchors
+        Per contact, directions fixed to the scene (shape ``(m, 3)``): a sampled
+        continuum (degenerate scenario) starts at the first with a tangential part.
 
     Returns
     -------
@@ -507,7 +590,7 @@ def limit_directions(space: ContactSpace, mus: np.ndarray, gscale: float
         The directions (scenario order ``S`` or ``RS``, ``SR``, ``SS``) and the names of
         scenarios whose root function vanished identically.
     """
-    geo = _Geometry(space, mus)
+    geo = _Geometry(space, mus, anchors, gscale)
     if space.n == 1:
         dirs, deg = one_slip(geo, 0, gscale)
         return dirs, (["S"] if deg else [])
