@@ -69,6 +69,12 @@ TAU_MIN = 1e-8
 """Least ``tau`` of the homogenised problem accepted as a distribution ``x / tau``."""
 MAX_TRIALS = 60
 """Trial levels before the search stops as undecided."""
+HANDOFF_TOL = 1e-6
+"""A least-norm answer within this violation (relative to the load) goes to the
+verification gate, which polishes it or reports it ``inaccurate``."""
+WIDE_TOL = 1e-6
+"""A search stopped by an undecided level is still ``optimal`` if its certified bracket
+is this narrow (relative), with the bracket in the message; else ``inaccurate``."""
 
 
 class MinFriction(Objective):
@@ -136,30 +142,23 @@ def _dual_level(g: np.ndarray, torsion: float | None, layout: Layout) -> float:
     return math.inf if s == 0.0 else room / s
 
 
-def certified_level(layout: Layout, cert: Certificate) -> float:
-    """The largest common ``mu`` at which ``cert`` proves ``F(mu)`` empty, or ``-inf``.
+def _normal_needed(g: np.ndarray, torsion: float | None, layout: Layout, mu: float) -> float:
+    """The least ``g_n`` with ``g``'s other parts in ``K(mu)*`` (inverse of
+    :func:`_dual_level`)."""
+    spec = layout.cone
+    gm = abs(float(g[3])) * torsion if torsion is not None else 0.0
+    if spec.type == "exact":
+        return math.hypot(mu * math.hypot(g[0], g[1]), gm)
+    s = max(float(np.max(-_edge_directions(spec.facets) @ g[:2])), 0.0)
+    c = math.cos(math.pi / spec.facets) if spec.approximation == "outer" else 1.0
+    return mu * s / c + gm
 
-    Every ``g_k = G_kᵀ y - (lower - upper) e_n - M_kᵀ (linear_lower - linear_upper)``
-    must lie exactly (no tolerance) in ``K_k(mu)*``, the multipliers be non-negative and
-    the value exceed the rounding level of its terms; the level is then the least of the
-    atoms' :func:`_dual_level` (the certificate proves every ``mu`` up to it).
-    """
-    mults = (cert.lower, cert.upper, cert.linear_lower, cert.linear_upper)
-    if any(np.any(~np.isfinite(m)) or np.any(m < 0) for m in mults):
-        return -math.inf
-    value = certificate_value(layout, cert.y, cert.lower, cert.upper,
-                              cert.linear_lower, cert.linear_upper)
-    M, c_lo, c_hi = linear_rows(layout)
-    terms = float(np.abs(cert.y) @ np.abs(layout.w))
-    for i, c in enumerate(layout.contacts):
-        terms += cert.lower[i] * c.fn_min + (cert.upper[i] * c.fn_max if cert.upper[i] else 0.0)
-    for lam, bound in ((cert.linear_lower, c_lo), (cert.linear_upper, c_hi)):
-        used = lam > 0
-        terms += float(lam[used] @ np.abs(bound[used])) if used.any() else 0.0
-    if not value > 1e-12 * terms:
-        return -math.inf
+
+def _dual_vectors(layout: Layout, cert: Certificate) -> list[np.ndarray]:
+    """``g_k = G_kᵀ y - (lower - upper) e_n - M_kᵀ (linear_lower - linear_upper)``."""
+    M, c_lo, _ = linear_rows(layout)
     lam = cert.linear_lower - cert.linear_upper if len(c_lo) else np.zeros(0)
-    level = math.inf
+    out = []
     for k, a in enumerate(layout.atoms):
         ci = layout.atom_contact[k]
         g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
@@ -167,8 +166,82 @@ def certified_level(layout: Layout, cert: Certificate) -> float:
         if len(lam):
             o = layout.offsets[k]
             g = g - M[:, o : o + a.size].T @ lam
-        level = min(level, _dual_level(g, a.torsion, layout))
-    return level
+        out.append(g)
+    return out
+
+
+def _value_terms(layout: Layout, cert: Certificate) -> tuple[float, float]:
+    """The certificate's value [N] and the sum of its terms' magnitudes (rounding scale)."""
+    value = certificate_value(layout, cert.y, cert.lower, cert.upper,
+                              cert.linear_lower, cert.linear_upper)
+    _, c_lo, c_hi = linear_rows(layout)
+    terms = float(np.abs(cert.y) @ np.abs(layout.w))
+    for i, c in enumerate(layout.contacts):
+        terms += cert.lower[i] * c.fn_min + (cert.upper[i] * c.fn_max if cert.upper[i] else 0.0)
+    for lam, bound in ((cert.linear_lower, c_lo), (cert.linear_upper, c_hi)):
+        used = lam > 0
+        terms += float(lam[used] @ np.abs(bound[used])) if used.any() else 0.0
+    return value, terms
+
+
+def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) -> float:
+    """The largest common ``mu`` at which ``cert`` proves ``F(mu)`` empty, or ``-inf``.
+
+    Every ``g_k`` (:func:`_dual_vectors`) must lie exactly (no tolerance) in
+    ``K_k(mu)*``, the multipliers be non-negative and the value exceed the rounding level
+    of its terms; the level is then the least of the atoms' :func:`_dual_level` (the
+    certificate proves every ``mu`` up to it).  With ``mu`` (the level the certificate was
+    searched at), the ``fn_max`` multiplier of a contact is first raised by the least
+    amount that puts its atoms' ``g_k`` into ``K(mu)*`` (a solver leaves ``g_k ~ 1e-13``
+    just outside), as long as half the value remains: a valid certificate too.
+    """
+    mults = (cert.lower, cert.upper, cert.linear_lower, cert.linear_upper)
+    if any(np.any(~np.isfinite(m)) or np.any(m < 0) for m in mults):
+        return -math.inf
+    value, terms = _value_terms(layout, cert)
+    if not value > 1e-12 * terms:
+        return -math.inf
+    if mu is not None and math.isfinite(mu):
+        gs = _dual_vectors(layout, cert)
+        raise_by = np.zeros(layout.n)
+        for k, a in enumerate(layout.atoms):
+            ci = layout.atom_contact[k]
+            if math.isfinite(layout.contacts[ci].fn_max):
+                need = _normal_needed(gs[k], a.torsion, layout, mu) - float(gs[k][2])
+                raise_by[ci] = max(raise_by[ci], need)
+        cost = sum(d * c.fn_max for d, c in zip(raise_by, layout.contacts, strict=True)
+                   if d > 0)
+        if 0.0 < cost < 0.5 * value:
+            cert = dataclasses.replace(cert, upper=cert.upper + np.maximum(raise_by, 0.0))
+            value, terms = _value_terms(layout, cert)
+            if not value > 1e-12 * terms:
+                return -math.inf
+    gs = _dual_vectors(layout, cert)
+    levels = [_dual_level(g, a.torsion, layout) for g, a in zip(gs, layout.atoms, strict=True)]
+    if mu is not None and math.isfinite(mu) and levels and min(levels) < mu:
+        # atoms whose g_k is at rounding level (below ROUNDING_G of the largest) and just
+        # outside K(mu)*: their defect eps_k bounds g_k . x_k >= -eps_k |x_k|, so the
+        # certificate still excludes every distribution with forces below
+        # value / Σ eps_k; accepted when that is at least FORCE_BOUND x the load
+        top = max(float(np.linalg.norm(g)) for g in gs)
+        eps = 0.0
+        for k, a in enumerate(layout.atoms):
+            if levels[k] < mu and float(np.linalg.norm(gs[k])) <= ROUNDING_G * top:
+                eps += max(_normal_needed(gs[k], a.torsion, layout, mu) - float(gs[k][2]),
+                           0.0) + float(np.linalg.norm(gs[k]))
+                levels[k] = mu
+        load = float(np.linalg.norm(layout.w[:3])) + float(np.max(
+            [c.fn_min for c in layout.contacts], initial=0.0))
+        if eps > 0.0 and value < eps * FORCE_BOUND * max(load, 1e-300):
+            return -math.inf
+    return min(levels, default=math.inf)
+
+
+ROUNDING_G = 1e-9
+"""A certificate's ``g_k`` below this fraction of the largest is at rounding level."""
+FORCE_BOUND = 1e6
+"""Such atoms are accepted when the certificate still excludes every distribution whose
+atom forces stay below this multiple of the load."""
 
 
 # ---------------------------------------------------------------------------------------
@@ -255,12 +328,23 @@ class _Search:
     def _mus(self, mu: float) -> np.ndarray:
         return np.full(self.layout.n, mu)
 
-    def least_norm(self, mu: float) -> RawResult:
-        """Least ``Σ weight ||f||²`` over ``F(mu)``."""
+    def least_norm(self, mu: float, near: np.ndarray | None = None) -> RawResult:
+        """Least ``Σ weight ||f||²`` over ``F(mu)``; with ``near`` (a distribution close to
+        the answer) solved in ``d = x - near``, so that the solver's tolerances apply to
+        ``d`` and not to forces that may be many times the load."""
         lay = self.layout
         b = ProgramBuilder(lay.nx)
         lay.add_admissible(b, mu=self._mus(mu))
-        return self._solve(b, np.diag(2.0 * lay.weight_diagonal()), np.zeros(lay.nx))
+        prog = b.build(np.diag(2.0 * lay.weight_diagonal()), np.zeros(lay.nx))
+        if near is None:
+            raw = self.backend.solve(prog)
+        else:
+            raw = self.backend.solve(prog.shifted(near))
+            if raw.x is not None:
+                raw.x = raw.x + near
+        self.out.solves += 1
+        self.out.solve_time_s += raw.solve_time_s
+        return raw
 
     def margin_trial(self, mu: float) -> RawResult:
         """Dinkelbach subproblem at ``mu``: least ``t >= -1`` with every atom ``k`` in its
@@ -419,7 +503,7 @@ class _Search:
             kind = "certificate"
             cert = find_certificate(self.layout, self.backend, mu=self._mus(mu))
             self.out.solves += 1
-        level = -math.inf if cert is None else certified_level(self.layout, cert)
+        level = -math.inf if cert is None else certified_level(self.layout, cert, mu)
         self._record(mu, kind, "infeasible" if level > -math.inf else "undecided", level)
         if level > self.lo:
             self.lo = min(level, self.hi)
@@ -431,7 +515,7 @@ class _Search:
         """Decide level ``mu``: ``True`` feasible (``hi`` updated), ``False`` proven
         empty (``lo`` updated), ``None`` undecided."""
         raw = self.margin_trial(mu)
-        if raw.status == "optimal" and raw.x is not None:
+        if raw.claimed == "optimal" and raw.x is not None:
             t = float(raw.x[-1])
             if t <= 0.0 and self.upper(raw.x, mu, "margin"):
                 return True
@@ -443,7 +527,7 @@ class _Search:
         # the margin program failed, or its verdict was not confirmed: the homogenised
         # problem is bounded however large the forces at mu are
         tau = self.tau_trial(mu)
-        if tau.status == "optimal" and tau.x is not None:
+        if tau.claimed == "optimal" and tau.x is not None:
             t = float(tau.x[-1])
             size = self.scale.F
             if t > TAU_MIN and _admissible_but_cones(self.layout, tau.x, self.scale, t,
@@ -466,10 +550,10 @@ class _Search:
         out = self.out
         out.values["history"] = self.history
         first = self.least_norm(0.0)
-        if first.status == "optimal" and first.x is not None and self._at(first.x, 0.0):
+        if first.claimed == "optimal" and first.x is not None and self._at(first.x, 0.0):
             return self._answer(0.0, first.x)
         start = self.least_norm(math.inf)
-        if start.status == "optimal" and start.x is not None:
+        if start.claimed == "optimal" and start.x is not None:
             self.upper(start.x, math.inf, "least_norm")
         elif start.claimed == "infeasible":
             return self._infeasible_at_inf()
@@ -525,35 +609,63 @@ class _Search:
 
     def _at(self, x: np.ndarray, mu: float) -> bool:
         """``x`` checks and lies in the cones at ``mu`` (to ``FEAS_TOL`` of the load)."""
-        if not _admissible_but_cones(self.layout, x, self.scale):
-            return False
-        tol = FEAS_TOL * self.scale.F
-        lay = self.layout
+        return self._violation(x, mu) <= FEAS_TOL
+
+    def _violation(self, x: np.ndarray, mu: float) -> float:
+        """Largest violation of balance, limits, ``fn >= 0`` and the cones at ``mu`` by
+        ``x``, relative to the load scale (moments: to load x length)."""
+        lay, sc = self.layout, self.scale
+        if not np.all(np.isfinite(x[: lay.nx])):
+            return math.inf
+        r = lay.G @ x[: lay.nx] + lay.w
+        worst = max(float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:])) / sc.L)
+        fn = lay.normal_map @ x[: lay.nx]
+        for i, c in enumerate(lay.contacts):
+            worst = max(worst, c.fn_min - fn[i], fn[i] - c.fn_max)
+        M, lo, up = linear_rows(lay)
+        if len(lo):
+            v = M @ x[: lay.nx]
+            with np.errstate(invalid="ignore"):
+                worst = max(worst, float(np.max(np.r_[lo - v, v - up, -np.inf])))
         for k, a in enumerate(lay.atoms):
             loc = lay.local(k, x)
             for rows in cone_rows(mu, a.torsion, lay.cone):
                 s = rows.D @ loc
-                if rows.kind == "soc" and np.linalg.norm(s[1:]) > s[0] + tol:
-                    return False
-                if rows.kind == "nonneg" and np.any(s < -tol):
-                    return False
-                if rows.kind == "zero" and np.any(np.abs(s) > tol):
-                    return False
-        return True
+                if rows.kind == "soc":
+                    worst = max(worst, float(np.linalg.norm(s[1:]) - s[0]))
+                elif rows.kind == "nonneg":
+                    worst = max(worst, float(-s.min()))
+                else:
+                    worst = max(worst, float(np.abs(s).max()))
+        return worst / sc.F
 
     # ----- answers -----------------------------------------------------------------------
     def _finish(self) -> Outcome:
+        """The answer at a closed bracket: the least-norm distribution at ``mu_required =
+        hi (1 + MU_SLACK)`` (unless the infimum is not attained)."""
         hi = self.hi
         if not self.nested and self._not_attained():
             return self._approached()
         mu_f = hi * (1.0 + MU_SLACK) if hi > 0.0 else 0.0
-        for _ in range(4):
-            raw = self.least_norm(mu_f)
-            if raw.status == "optimal" and raw.x is not None and self._at(raw.x, mu_f):
+        best: tuple[float, np.ndarray] | None = None
+        for near in (None, self.x_hi):
+            raw = self.least_norm(mu_f, near)
+            if raw.claimed != "optimal" or raw.x is None:
+                continue
+            bad = self._violation(raw.x, mu_f)
+            if bad <= FEAS_TOL:
                 return self._answer(mu_f, raw.x)
-            mu_f = hi + max(mu_f - hi, MU_SLACK * max(hi, MU_FLOOR)) * 10.0
+            if best is None or bad < best[0]:
+                best = (bad, raw.x)
+        if best is not None and best[0] <= HANDOFF_TOL:
+            # the sliver F(mu_required) defeats full accuracy: the verification gate
+            # polishes this least-norm answer or reports it inaccurate
+            out = self._answer(mu_f, best[1])
+            out.message = (f"least-norm solve at reduced accuracy (violation {best[0]:.1e} of "
+                           "the load) handed to the verification gate")
+            return out
         # the least-norm solve failed: the bracket's own distribution is still an answer
-        if self.x_hi is not None and self._at(self.x_hi, hi):
+        if self.x_hi is not None and self._violation(self.x_hi, hi) <= FEAS_TOL:
             out = self._answer(hi, self.x_hi)
             out.message = "the least-norm solve at mu_required failed; forces not least-norm"
             out.values["least_norm"] = False
@@ -568,16 +680,29 @@ class _Search:
         taus = []
         for frac in ATTAIN_LEVELS:
             raw = self.tau_trial(self.lo + frac * w)
-            if raw.status != "optimal" or raw.x is None:
+            if raw.claimed != "optimal" or raw.x is None:
                 return False
             taus.append(float(raw.x[-1]))
         self.out.values["tau"] = taus
         return taus[0] > 0.0 and taus[1] < ATTAIN_RATIO * taus[0]
 
     def _stopped(self, mu: float) -> Outcome:
-        """A level the solver could not decide stopped the search."""
+        """A level the solver could not decide stopped the search: an infimum only
+        approached, or a wider certified bracket (proofs further below ``hi``): within
+        ``WIDE_TOL`` still ``optimal`` (the message states it), else undecided."""
         if not self.nested and self._not_attained():
             return self._approached()
+        for k in (2.0, 5.0, 10.0, 30.0, 100.0):
+            if self.hi - self.lo <= k * self.width():
+                break
+            if self.trial(max(self.lo, self.hi - k * self.width())) is False:
+                break
+        if self.hi - self.lo <= WIDE_TOL * max(self.hi, MU_FLOOR):
+            out = self._finish()
+            if out.status == "optimal":
+                out.message = (f"mu* is proven in [{self.lo:.12g}, {self.hi:.12g}] (wider than "
+                               f"tol: the solver could not decide mu={mu:.12g})")
+            return out
         return self._undecided(mu)
 
     def _recession_level(self) -> float | None:
@@ -640,13 +765,14 @@ class _Search:
         level = -math.inf if cert is None else certified_level(self.layout, cert)
         self._record(math.inf, "certificate", "infeasible" if level > -math.inf else "undecided",
                      level)
-        if cert is None or level < MU_CEILING:
+        at_inf = cert is not None and verify_certificate(self.layout, cert, inf)
+        if cert is None or (level < MU_CEILING and not at_inf):
             return self._undecided(math.inf)
         out = self.out
         out.status = out.claimed = "infeasible"
         # the certificate's tangential parts vanish to the solver's accuracy: it proves
         # every mu up to ``level`` exactly, and mu = inf to verify_certificate's tolerance
-        out.mu = inf if verify_certificate(self.layout, cert, inf) else self._mus(level)
+        out.mu = inf if at_inf else self._mus(level)
         out.values["certified_mu"] = level
         out.message = ("no friction coefficient suffices: normal forces (fn >= 0) cannot "
                        "balance the load")

@@ -168,22 +168,22 @@ class FeasibilityModel:
 
     Atoms: a point force per point contact and per surface vertex; a force and a torsional
     moment for a soft finger, whose cone is ``||(f_t / mu, m / gamma)|| <= fn``.  The
-    parameter is ``1 / mu``; the objective is the total normal force.
+    parameter is ``1 / mu``; the verdict reads the least-total-normal-force solve.
     """
 
     def __init__(self, problem: fd.DistributionProblem) -> None:
         o = problem.reference_point
         w = problem.wrench
         self.inv_mu = cp.Parameter(nonneg=True)
-        force_sum, moment_sum = 0, 0
-        cons, normal_total = [], 0
+        self.F = max(float(np.linalg.norm(w[:3])), 1e-300)
         self.atoms: list = []
+        force_sum, moment_sum = 0, 0
+        common, plain, normal_total = [], [], 0
         for c in problem.contacts:
             n = np.asarray(c.normal, dtype=float)
             t1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
             t1 /= np.linalg.norm(t1)
-            t2 = np.cross(n, t1)
-            T = np.vstack([t1, t2])
+            T = np.vstack([t1, np.cross(n, t1)])
             points = c.vertices if c.type == "surface" else [c.position]
             fn_contact = 0
             for p in points:
@@ -191,50 +191,46 @@ class FeasibilityModel:
                 fn = n @ f
                 force_sum = force_sum + f
                 moment_sum = moment_sum + cp.hstack(_cross(np.asarray(p) - o, f))
+                tangential = self.inv_mu * (T @ f)
                 if c.type == "soft_finger":
                     m = cp.Variable()
                     moment_sum = moment_sum + m * n
-                    cons.append(cp.SOC(fn, cp.hstack([self.inv_mu * (T @ f), m / c.torsion])))
-                    self.atoms.append((f, m, n, T, c.torsion))
-                else:
-                    cons.append(cp.SOC(fn, self.inv_mu * (T @ f)))
-                    self.atoms.append((f, None, n, T, None))
+                    tangential = cp.hstack([tangential, m / c.torsion])
+                plain.append(cp.SOC(fn, tangential))
+                self.atoms.append((f, m if c.type == "soft_finger" else None, n, T,
+                                   getattr(c, "torsion", None)))
                 fn_contact = fn_contact + fn
             if c.fn_min > 0:
-                cons.append(fn_contact >= c.fn_min)
+                common.append(fn_contact >= c.fn_min)
             if math.isfinite(c.fn_max):
-                cons.append(fn_contact <= c.fn_max)
+                common.append(fn_contact <= c.fn_max)
             normal_total = normal_total + fn_contact
-        self.F = max(float(np.linalg.norm(w[:3])), 1e-300)
-        self.balance = [force_sum + w[:3] == 0, moment_sum + w[3:] == 0]
-        cons += self.balance
-        self.prob = cp.Problem(cp.Minimize(normal_total / self.F), cons)
+        common += [force_sum + w[:3] == 0, moment_sum + w[3:] == 0]
+        self.balance = common[-2:]
+        self.least = cp.Problem(cp.Minimize(normal_total / self.F), [*common, *plain])
 
     def feasible(self, mu: float) -> bool | None:
-        """True / False, or None when the solver does not decide."""
+        """The solver's verdict at tight tolerances (its reduced-accuracy verdicts count:
+        near the threshold they are all it has); None when it has none."""
         self.inv_mu.value = 1.0 / mu  # 0 for mu = inf: half-spaces fn >= 0
         try:
-            self.prob.solve(solver=cp.CLARABEL)
+            self.least.solve(solver=cp.CLARABEL, **SOLVER_SETTINGS)
         except cp.SolverError:
             return None
-        if self.prob.status == cp.OPTIMAL:
-            return True
-        if self.prob.status == cp.INFEASIBLE:
+        if self.least.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
             return False
+        if self.least.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            return True
         return None
 
-    def violation(self) -> float:
-        """Largest balance residual [N] or cone violation [N] of the last solution."""
-        worst = max(float(np.abs(c.violation()).max()) for c in self.balance)
-        for f, m, n, T, gamma in self.atoms:
-            fv, fn = f.value, float(n @ f.value)
-            ft = np.linalg.norm(T @ fv) * float(self.inv_mu.value)
-            tors = 0.0 if m is None else float(m.value) / gamma
-            worst = max(worst, math.hypot(ft, tors) - fn)
-        return worst
-
     def total_normal(self, mu: float) -> float | None:
-        return self.prob.value * self.F if self.feasible(mu) else None
+        """Least total normal force [N] at ``mu``, or None."""
+        return self.least.value * self.F if self.feasible(mu) else None
+
+
+SOLVER_SETTINGS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
+                   "max_iter": 400}
+"""Clarabel's settings for the reference (cvxpy's defaults decide feasibility to 1e-8)."""
 
 
 def _cross(a: np.ndarray, f: cp.Variable) -> list:
