@@ -100,3 +100,20 @@ def random_problem(
 
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
+
+
+# ----- the ``slow`` marker ------------------------------------------------------------------
+# Tests marked ``@pytest.mark.slow`` (full-size fuzz and sweep runs) are skipped unless
+# ``--runslow`` is given or FORCEDIST_RUN_SLOW=1 is set; CI runs their bounded samples.
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="also run tests marked slow")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--runslow") or os.environ.get("FORCEDIST_RUN_SLOW") == "1":
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow or FORCEDIST_RUN_SLOW=1")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
