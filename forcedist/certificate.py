@@ -21,12 +21,13 @@ the bounds: multipliers ``linear_lower_j, linear_upper_j >= 0`` give
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .backends import Backend
-from .cones import ConeSpec, cone_rows, in_dual_cone
+from .cones import ConeSpec, cone_generators, in_dual_cone
 from .conic import ProgramBuilder
 from .layout import Layout
 from .wrench import atom_wrench_matrix
@@ -109,51 +110,38 @@ def find_certificate(
 ) -> Certificate | None:
     """Search a certificate by the dual conic program; ``None`` if the search fails.
 
-    Solves ``max value`` over ``y`` in the box ``[-1, 1]^6``, cone multipliers ``z``
-    in the (self-dual) standard cones of each atom's rows, and bound multipliers.
+    Solves ``max value`` over ``y`` in the box ``[-1, 1]^6`` and the bound (and linear-row)
+    multipliers, with every ``g_k`` stated directly in its closed-form dual cone
+    (:func:`dual_cone_rows`: well scaled for any ``mu``, unlike multipliers of the primal
+    cone rows, which need ``1/sin(atan mu)`` for a nearly closed cone).
     """
     spec = cone or layout.cone
     mus = _atom_mus(layout, mu)
     lo_idx = [i for i, c in enumerate(layout.contacts) if c.fn_min > 0]
     hi_idx = [i for i, c in enumerate(layout.contacts) if np.isfinite(c.fn_max)]
-    atom_rows = [cone_rows(m, a.torsion, spec) for m, a in zip(mus, layout.atoms, strict=True)]
-    nz = sum(r.D.shape[0] for rows in atom_rows for r in rows)
     ny, nl, nh = 6, len(lo_idx), len(hi_idx)
     M, c_lo, c_hi = linear_rows(layout)
     r_lo = np.flatnonzero(np.isfinite(c_lo))
     r_hi = np.flatnonzero(np.isfinite(c_hi))
-    nb = ny + nz + nl + nh  # first linear-row multiplier
+    nb = ny + nl + nh  # first linear-row multiplier
     nv = nb + len(r_lo) + len(r_hi)
     b = ProgramBuilder(nv)
-    zpos = ny
-    z_slices = []
     for k, a in enumerate(layout.atoms):
-        Gk = atom_wrench_matrix(a, layout.reference_point)
-        E = np.zeros((a.size, nv))
-        E[:, :ny] = Gk.T
+        E = np.zeros((a.size, nv))  # g_k = E v
+        E[:, :ny] = atom_wrench_matrix(a, layout.reference_point).T
         ci = layout.atom_contact[k]
-        for rows in atom_rows[k]:
-            r = rows.D.shape[0]
-            E[:, zpos : zpos + r] = -rows.D.T
-            z_slices.append((rows.kind, zpos, r))
-            zpos += r
         if ci in lo_idx:
-            E[2, ny + nz + lo_idx.index(ci)] = -1.0
+            E[2, ny + lo_idx.index(ci)] = -1.0
         if ci in hi_idx:
-            E[2, ny + nz + nl + hi_idx.index(ci)] = 1.0
+            E[2, ny + nl + hi_idx.index(ci)] = 1.0
         o = layout.offsets[k]
         E[:, nb : nb + len(r_lo)] = -M[r_lo, o : o + a.size].T
         E[:, nb + len(r_lo) :] = M[r_hi, o : o + a.size].T
-        b.add("zero", E, np.zeros(a.size))
-    for kind, start, r in z_slices:
-        if kind == "zero":
-            continue  # dual of the zero cone is free
-        D = np.zeros((r, nv))
-        D[:, start : start + r] = np.eye(r)
-        b.add_in_cone(kind, D)
+        for kind, R in dual_cone_rows(mus[k], a.torsion, spec):
+            b.add_in_cone(kind, R @ E)
     if nl + nh:
         D = np.zeros((nl + nh, nv))
-        D[:, ny + nz : nb] = np.eye(nl + nh)
+        D[:, ny:nb] = np.eye(nl + nh)
         b.add_in_cone("nonneg", D)
     if nv > nb:  # linear-row multipliers in [0, 1] (they may certify with y = 0)
         D = np.zeros((2 * (nv - nb), nv))
@@ -167,21 +155,21 @@ def find_certificate(
     q = np.zeros(nv)
     q[:ny] = -layout.w
     for j, i in enumerate(lo_idx):
-        q[ny + nz + j] = -layout.contacts[i].fn_min
+        q[ny + j] = -layout.contacts[i].fn_min
     for j, i in enumerate(hi_idx):
-        q[ny + nz + nl + j] = layout.contacts[i].fn_max
+        q[ny + nl + j] = layout.contacts[i].fn_max
     q[nb : nb + len(r_lo)] = -c_lo[r_lo]
     q[nb + len(r_lo) :] = c_hi[r_hi]
     raw = backend.solve(b.build(None, q))
-    if raw.status != "optimal" or raw.x is None:
+    if raw.x is None or raw.claimed != "optimal":  # (a reduced-accuracy one is verified)
         return None
     y = raw.x[:ny]
     lower = np.zeros(layout.n)
     upper = np.zeros(layout.n)
     for j, i in enumerate(lo_idx):
-        lower[i] = max(raw.x[ny + nz + j], 0.0)
+        lower[i] = max(raw.x[ny + j], 0.0)
     for j, i in enumerate(hi_idx):
-        upper[i] = max(raw.x[ny + nz + nl + j], 0.0)
+        upper[i] = max(raw.x[ny + nl + j], 0.0)
     lin_lo = np.zeros(len(c_lo))
     lin_hi = np.zeros(len(c_hi))
     lin_lo[r_lo] = np.maximum(raw.x[nb : nb + len(r_lo)], 0.0)
@@ -194,6 +182,29 @@ def find_certificate(
     cert = Certificate(y, lower, upper, value, False, linear_lower=lin_lo, linear_upper=lin_hi)
     cert.verified = verify_certificate(layout, cert, mu, spec)
     return cert
+
+
+def dual_cone_rows(mu: float, torsion: float | None, spec: ConeSpec
+                   ) -> list[tuple[str, np.ndarray]]:
+    """The dual cone ``K*`` of an atom's friction cone as ``(kind, R)`` with ``R g`` in a
+    standard cone, the closed forms of :func:`forcedist.cones.in_dual_cone`."""
+    size = 3 if torsion is None else 4
+    e = np.eye(size)
+    if math.isinf(mu):  # K = half-space (and |m| <= gamma fn): g_t = 0, g_n >= gamma |g_m|
+        if torsion is None:
+            return [("zero", e[[0, 1]]), ("nonneg", e[[2]])]
+        twist = np.vstack([e[2] - torsion * e[3], e[2] + torsion * e[3]])
+        return [("zero", e[[0, 1]]), ("nonneg", twist / np.hypot(1.0, torsion))]
+    if mu <= 0.0:  # K = the normal ray (ft = 0, m = 0): K* = {g_n >= 0}
+        return [("nonneg", e[[2]])]
+    if spec.type == "exact":  # mu ||g_t|| (with gamma g_m) <= g_n, times cos(atan mu)
+        sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
+        rows = [ca * e[2], sa * e[0], sa * e[1]]
+        if torsion is not None:
+            rows.append(ca * torsion * e[3])
+        return [("soc", np.vstack(rows))]
+    rays = cone_generators(mu, torsion, spec)
+    return [("nonneg", rays / np.linalg.norm(rays, axis=1, keepdims=True))]
 
 
 def certificate_value(
@@ -225,6 +236,26 @@ def certificate_value(
     return val
 
 
+CERT_REACH = 100.0
+"""A certificate's value must exceed what its largest dual-cone violation could absorb over
+distributions carrying up to ``CERT_REACH x`` the load scale of normal force [-]."""
+
+
+def dual_cone_gap(g: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec) -> float:
+    """The least ``tol >= 0`` for which :func:`~forcedist.cones.in_dual_cone` accepts ``g``."""
+    if math.isinf(mu):
+        twist = 0.0 if torsion is None else torsion * abs(g[3])
+        return max(math.hypot(g[0], g[1]), twist - g[2], 0.0)
+    if mu <= 0.0:
+        return max(-g[2], 0.0)
+    if spec.type == "exact":
+        tors = 0.0 if torsion is None else torsion * g[3]
+        return max(math.sqrt((mu * g[0]) ** 2 + (mu * g[1]) ** 2 + tors**2) - g[2], 0.0)
+    rays = cone_generators(mu, torsion, spec)
+    rays = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    return max(float(np.max(-(rays @ g))), 0.0)
+
+
 def verify_certificate(
     layout: Layout,
     cert: Certificate,
@@ -232,7 +263,13 @@ def verify_certificate(
     cone: ConeSpec | None = None,
     rtol: float = 1e-7,
 ) -> bool:
-    """Check a certificate from closed-form dual cones (no solver involved)."""
+    """Check a certificate from closed-form dual cones (no solver involved).
+
+    Every ``g_k`` must lie in its dual cone to ``rtol`` (relative to ``y`` and the data),
+    the multipliers must be non-negative, and the value must be positive beyond what the
+    largest dual-cone violation ``delta`` could absorb: ``value > CERT_REACH delta F``
+    (``F`` the load scale), and ``value > 1e-12 F`` in any case.
+    """
     spec = cone or layout.cone
     mus = _atom_mus(layout, mu)
     scale = max(1.0, float(np.abs(layout.G).max()))
@@ -246,6 +283,7 @@ def verify_certificate(
             return False
         lam = cert.linear_lower - cert.linear_upper
         tol = max(tol, rtol * float(np.abs(M).max(initial=0.0)) * float(np.abs(lam).max()))
+    worst = 0.0
     for k, a in enumerate(layout.atoms):
         ci = layout.atom_contact[k]
         g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
@@ -253,13 +291,15 @@ def verify_certificate(
         if len(lam):
             o = layout.offsets[k]
             g -= M[:, o : o + a.size].T @ lam
-        if not in_dual_cone(g, mus[k], a.torsion, spec, tol):
+        if not np.all(np.isfinite(g)) or not in_dual_cone(g, mus[k], a.torsion, spec, tol):
             return False
+        worst = max(worst, dual_cone_gap(g, mus[k], a.torsion, spec))
     if np.any(cert.lower < 0) or np.any(cert.upper < 0):
         return False
     value = certificate_value(layout, cert.y, cert.lower, cert.upper,
                               cert.linear_lower, cert.linear_upper)
-    return value > rtol * layout.load_scale()
+    F = layout.load_scale()
+    return bool(value > max(CERT_REACH * worst * F, 1e-12 * F))
 
 
 def closest_balanceable(layout: Layout, backend: Backend, mu: np.ndarray | None = None):
@@ -276,6 +316,6 @@ def closest_balanceable(layout: Layout, backend: Backend, mu: np.ndarray | None 
     layout.add_linear_constraints(b)
     G = layout.G
     raw = backend.solve(b.build(G.T @ G, G.T @ layout.w))
-    if raw.status != "optimal" or raw.x is None:
+    if raw.x is None or raw.claimed != "optimal":
         return None
     return raw.x, layout.residual(raw.x)

@@ -12,10 +12,10 @@ from .backends import get_backend
 from .contacts import Contact, SurfaceContact
 from .errors import InputError
 from .layout import Layout
-from .objectives import Objective, get_objective, outcome_from
+from .objectives import Objective, Outcome, get_objective, outcome_from
 from .problem import DistributionProblem
 from .solution import Solution
-from .solve import make_solution
+from .solve import make_solution, tightened
 from .wrench import skew
 
 
@@ -130,6 +130,7 @@ class Distributor:
         self.layout = Layout(self.problem, wrench=w) if moved else self.layout.with_wrench(w)
         if self._state is not None and moved:
             self._state = self.objective.prepare(self.layout, self.backend, self.options)
+        resolve = None
         if self._state is not None:
             outcome = self.objective.run(self.layout, self.backend, self.options,
                                          state=self._state)
@@ -146,7 +147,15 @@ class Distributor:
                 b[:6] = -w
                 self._persistent.update(b=b)
                 self._program.b = b
-            outcome = outcome_from(
-                self._persistent.solve(), self.layout,
-                recover=lambda x: self.objective.recover(x, self.layout, self.options))
-        return make_solution(self.layout, self.backend, outcome, self.problem.objective.name)
+            outcome = outcome_from(self._persistent.solve(), self.layout, recover=self._recover)
+            resolve = self._resolve
+        return make_solution(self.layout, self.backend, outcome, self.problem.objective.name,
+                             resolve)
+
+    def _recover(self, x: np.ndarray) -> np.ndarray:
+        return self.objective.recover(x, self.layout, self.options)
+
+    def _resolve(self) -> Outcome:
+        """The gate's re-solve: the kept program afresh, with tighter tolerances."""
+        raw = self.backend.solve(tightened(self._persistent.program))
+        return outcome_from(raw, self.layout, recover=self._recover)

@@ -119,8 +119,16 @@ class Layout:
         return float(np.linalg.norm(self.G @ x[: self.nx] + self.w))
 
     def load_scale(self) -> float:
-        """A force scale of the problem [N] for tolerances: ``max(||w||, 1)``."""
-        return max(float(np.linalg.norm(self.w)), 1.0)
+        """The problem's load scale ``F`` [N], no floor (:func:`forcedist.verify.load_scale`)."""
+        from .verify import load_scale
+
+        return load_scale(self)
+
+    def length_scale(self) -> float:
+        """The contact spread ``L`` about ``o`` [m] (:func:`forcedist.verify.length_scale`)."""
+        from .verify import length_scale
+
+        return length_scale(self)
 
     # ----- constraint rows ---------------------------------------------------------------
     def add_equilibrium(self, builder: ProgramBuilder, wrench: np.ndarray | None = None) -> None:

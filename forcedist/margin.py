@@ -16,7 +16,9 @@ normal).  The returned forces are the least ``Σ weight_i ||f_i||²`` among ``F(
 that solve is itself the search's last verdict — at the returned level, less than 1e-8
 below the proven-empty one).
 ``s* < 0`` (no distribution in the contacts' own cones) gives status ``infeasible``, with the
-core's certificate for the contacts' own cones.
+core's certificate for the contacts' own cones.  A level approached only as internal forces
+grow without bound (no ``fn_max``) gives status ``not_attained`` with ``margin_level`` the
+level approached and ``attained_with = "fn_max"``.
 
 Options
 -------
@@ -140,7 +142,7 @@ from .errors import InputError
 from .layout import Layout
 from .margin_algorithms import ALGORITHMS, FEAS_TOL, LevelResult, fast
 from .margin_program import Opening, OpeningProgram
-from .objectives import Objective, Outcome, register
+from .objectives import Objective, Outcome, register, solved
 
 PRIORITY_MODES = ("weighted", "lexicographic")
 BIND_TOL = 1e-6
@@ -229,9 +231,10 @@ class MaxMargin(Objective):
         out.values["margin_level"] = s_star
         out.values["algorithm"] = algorithm
         if float(np.abs(x).max()) > 1e6 * prog.scale:
-            out.status = "unbounded"
+            out.status = "not_attained"
+            out.attained_with = "fn_max"
             out.message = (f"the level s* = {s_star:.6g} rad is approached only as internal "
-                           "forces grow without bound; add fn_max bounds")
+                           "forces grow without bound; fn_max bounds would attain it")
             return out
         out.x = x
         bound = prio * s_star if mode == "weighted" else np.array(
@@ -301,7 +304,7 @@ def _least_norm(prog: OpeningProgram, prio: np.ndarray, levels: dict[int, float]
                                                             for p in prio])))
             s = 0.0
         raw = prog.least_norm(s)
-        if raw.status == "optimal":
+        if solved(raw):
             if drop > delta:  # the level search overshot by round-off: report what holds
                 levels = {k: val - (drop - delta) for k, val in levels.items()}
                 out.message = f"least-norm solve needed the level lowered by {drop:.1e} rad"
@@ -315,7 +318,7 @@ def _finish(prog: OpeningProgram, s: float) -> np.ndarray | None:
     """The least-norm distribution at level ``s`` if the solver returns one in the cones of
     ``s`` (to the verdicts' tolerance), else ``None`` (the fast method's ``finish``)."""
     raw = prog.least_norm(s)
-    if raw.status == "optimal" and prog.contains(raw.x, s, FEAS_TOL * prog.scale):
+    if solved(raw) and prog.contains(raw.x, s, FEAS_TOL * prog.scale):
         return raw.x[: prog.layout.nx]
     return None
 

@@ -64,7 +64,7 @@ def _feasible(prog: OpeningProgram, s: float, history: list[dict]) -> tuple[bool
     ``False`` when proven empty, ``None`` when the solver cannot decide."""
     tol = FEAS_TOL * prog.scale
     raw = prog.solve(s)
-    if raw.status == "optimal" and prog.contains(raw.x, s, tol):
+    if _found(raw) and prog.contains(raw.x, s, tol):
         ok: bool | None = True
     elif raw.status == "infeasible":
         ok = False
@@ -76,7 +76,7 @@ def _feasible(prog: OpeningProgram, s: float, history: list[dict]) -> tuple[bool
         ok = None
         if alt.status == "infeasible":
             ok, raw = False, alt
-        elif alt.status == "optimal":
+        elif _found(alt):
             if prog.contains(alt.x, s, tol):
                 ok, raw = True, alt
             elif alt.x[prog.t_idx] < 0.0 and _reliable(alt):
@@ -141,10 +141,15 @@ def bisection(prog: OpeningProgram, s_lo: float, tol: float) -> LevelResult:
 
 
 def _reliable(raw: RawResult) -> bool:
-    """False for the solvers' reduced-accuracy answers (Clarabel ``AlmostSolved``, cvxpy
-    ``optimal_inaccurate``)."""
-    word = raw.message.lower()
-    return "almost" not in word and "inaccurate" not in word
+    """True for a full-accuracy answer; the solvers' reduced-accuracy ones (Clarabel
+    ``AlmostSolved``, cvxpy ``optimal_inaccurate``) come as status ``inaccurate``."""
+    return raw.status == "optimal"
+
+
+def _found(raw: RawResult) -> bool:
+    """A distribution the solver claims optimal, at full or reduced accuracy (its verdict
+    is then taken only from the independent checks of :class:`OpeningProgram`)."""
+    return raw.x is not None and raw.claimed == "optimal"
 
 
 class Trial(NamedTuple):
@@ -188,7 +193,7 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_
     rho = prog.uniform_rho(s) if ref is None else np.maximum(prog.rho(ref, s), 0.0)
     raw = prog.solve(s, rho=rho, cap=max(prog.s_max - s, 0.0) + room, maximise_t=True)
     feas_tol = FEAS_TOL * prog.scale
-    if raw.status == "optimal":
+    if _found(raw):
         t = float(raw.x[prog.t_idx])
         x = raw.x[: prog.layout.nx]
         m = prog.measure(x)
@@ -209,7 +214,7 @@ def _trial(prog: OpeningProgram, s: float, ref: Measure | None, room: float = T_
     alt = prog.solve(s)
     if alt.status == "infeasible":
         return Trial(False, -math.inf, -math.inf, None, None, -math.inf, alt)
-    if alt.status == "optimal":
+    if _found(alt):
         x = alt.x[: prog.layout.nx]
         m = prog.measure(x)
         level = prog.level_of(m)

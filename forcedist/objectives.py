@@ -31,9 +31,12 @@ class Outcome:
     Attributes
     ----------
     status
-        ``optimal``, ``infeasible``, ``unbounded`` or ``solver_error``.
+        ``optimal``, ``infeasible``, ``unbounded``, ``not_attained``, ``inaccurate`` (the
+        solver's reduced-accuracy answer: see ``claimed``) or ``solver_error``: the
+        objective's claim, which :func:`forcedist.solve.make_solution` verifies.
     x
-        Local coordinates of every atom (length ``layout.nx``) when optimal.
+        Local coordinates of every atom (length ``layout.nx``) when optimal (or the
+        reduced-accuracy distribution of an ``inaccurate`` one).
     mu
         Per-contact friction coefficients of the cones the status refers to
         (``None``: the contacts' own).  Used for the infeasibility certificate.
@@ -43,6 +46,13 @@ class Outcome:
         Number of conic solves.
     values
         Objective-specific results: ``mu_required``, ``margin_level``, ``history`` ...
+    message
+        Why, in words (a solver's status word, a search's note).
+    claimed
+        With status ``inaccurate``: what the solver claimed (``optimal``, ``infeasible``,
+        ``unbounded``); else equal to ``status``.
+    attained_with
+        With status ``not_attained``: the bound that would attain the value (``fn_max``).
     """
 
     status: str
@@ -52,6 +62,12 @@ class Outcome:
     mu: np.ndarray | None = None
     values: dict[str, Any] = field(default_factory=dict)
     message: str = ""
+    claimed: str = ""
+    attained_with: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.claimed:
+            self.claimed = self.status
 
 
 class Objective:
@@ -108,7 +124,14 @@ def outcome_from(
     x = None if raw.x is None else raw.x[: layout.nx]
     if x is not None and recover is not None:
         x = recover(x)
-    return Outcome(raw.status, x, raw.solve_time_s, 1, mu, message=raw.message)
+    return Outcome(raw.status, x, raw.solve_time_s, 1, mu, message=raw.message,
+                   claimed=raw.claimed)
+
+
+def solved(raw: RawResult) -> bool:
+    """Whether ``raw`` carries a distribution the solver claims optimal, at full or at
+    reduced accuracy (``inaccurate``); the verification gate judges it either way."""
+    return raw.x is not None and raw.claimed == "optimal"
 
 
 _REGISTRY: dict[str, Objective] = {}
@@ -249,10 +272,10 @@ class MinPeak(Objective):
     def run(self, layout: Layout, backend: Backend, options: Mapping[str, Any]) -> Outcome:
         first = backend.solve(self.build(layout, options))
         out = outcome_from(first, layout)
-        if first.status != "optimal" or first.x is None:
+        if not solved(first):
             return out
         peak = float(first.x[-1])
-        cap = peak * (1.0 + self.PEAK_SLACK) + 1e-12 * layout.load_scale()
+        cap = peak * (1.0 + self.PEAK_SLACK) + 1e-12 * layout.load_scale()  # relative
         b = ProgramBuilder(layout.nx)
         layout.add_admissible(b)
         for i in range(layout.n):
@@ -263,8 +286,9 @@ class MinPeak(Objective):
                                        np.zeros(layout.nx)))
         out.solves += 1
         out.solve_time_s += second.solve_time_s
-        if second.status == "optimal" and second.x is not None:
+        if solved(second):
             out.x = second.x[: layout.nx]
+            out.status, out.claimed, out.message = second.status, second.claimed, second.message
         out.values["peak"] = peak
         return out
 

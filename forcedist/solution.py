@@ -9,8 +9,10 @@ from typing import Any
 import numpy as np
 
 from .certificate import Certificate
-from .cones import cone_rows
 from .errors import InputError
+from .verify import Admissibility, admissibility
+
+__all__ = ["STATUSES", "Admissibility", "ContactMetrics", "Solution", "contact_metrics"]
 
 STATUSES = ("optimal", "infeasible", "unbounded", "not_attained", "inaccurate", "solver_error")
 
@@ -60,30 +62,6 @@ def contact_metrics(contacts, forces: np.ndarray, moments: np.ndarray) -> Contac
     return ContactMetrics(fn, ft, margins, util)
 
 
-@dataclass(frozen=True)
-class Admissibility:
-    """How well a distribution satisfies the constraints it was solved under.
-
-    Attributes
-    ----------
-    residual
-        Equilibrium residual ``||G x + w||``.
-    cone_violation
-        Largest violation of any atom's friction cone rows (as solved: exact or
-        pyramid), in the rows' own scale (≈ [N]); ``<= 0`` inside.
-    bound_violation
-        Largest violation of ``fn_min <= fn <= fn_max`` and of linear limits.
-    """
-
-    residual: float
-    cone_violation: float
-    bound_violation: float
-
-    def ok(self, tol: float) -> bool:
-        """True when all three are within ``tol`` (absolute, in the problem's units)."""
-        return max(self.residual, self.cone_violation, self.bound_violation) <= tol
-
-
 def _json(value: Any) -> Any:
     """JSON-safe: arrays to lists, non-finite floats to None."""
     if isinstance(value, np.ndarray):
@@ -111,7 +89,11 @@ class Solution:
     kind
         ``distribution``, ``fixture`` or ``rolling``.
     status
-        ``optimal``, ``infeasible``, ``unbounded`` or ``solver_error``.
+        One of :data:`STATUSES`: ``optimal`` (the verification gate passed),
+        ``infeasible`` (with a certificate that verifies), ``unbounded``,
+        ``not_attained`` (an infimum/supremum only approached; see ``attained_with``),
+        ``inaccurate`` (a check failed even after recovery, or the solver's verdict could
+        not be verified; see ``violation`` and ``message``) or ``solver_error``.
     objective
         Name of the objective solved.
     contacts
@@ -133,6 +115,12 @@ class Solution:
         ``||G f + w||`` of the returned forces, or ``None``.
     certificate
         Infeasibility certificate (status ``infeasible`` only).
+    attained_with
+        With status ``not_attained``: the bound that would attain the value approached
+        (e.g. ``"fn_max"``), else ``None``.
+    violation
+        With status ``inaccurate``: the gate's amounts for the best distribution found
+        (:class:`~forcedist.verify.Admissibility`), else ``None``.
     reference_point
         ``o`` [m] that ``w``, ``G`` and ``certificate.y`` refer to, shape ``(3,)``.
     solver
@@ -162,6 +150,8 @@ class Solution:
     mu_required: float | None = None
     residual: float | None = None
     certificate: Certificate | None = None
+    attained_with: str | None = None
+    violation: Admissibility | None = None
     cone: str = ""
     message: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -175,6 +165,10 @@ class Solution:
     def check(self) -> Admissibility:
         """Re-check a distribution solution against its own constraints (no solver).
 
+        The check of the verification gate (:func:`forcedist.verify.admissibility`), with
+        the cones the answer refers to (``min_friction``: ``mu_required`` at every contact,
+        ``info["cone_mu"]``).
+
         Raises
         ------
         InputError
@@ -186,28 +180,7 @@ class Solution:
         if layout is None or x is None:
             raise InputError("solution", f"no distribution to check (status {self.status!r})",
                              self.status)
-
-        worst_cone = -np.inf
-        for k, a in enumerate(layout.atoms):
-            loc = layout.local(k, x)
-            for rows in cone_rows(a.mu, a.torsion, layout.cone):
-                r = rows.D @ loc
-                if rows.kind == "soc":
-                    worst_cone = max(worst_cone, float(np.linalg.norm(r[1:]) - r[0]))
-                elif rows.kind == "nonneg":
-                    worst_cone = max(worst_cone, float(-r.min()))
-                else:
-                    worst_cone = max(worst_cone, float(np.abs(r).max()))
-        fn = layout.normal_map @ x
-        lo = np.array([c.fn_min for c in layout.contacts])
-        hi = np.array([c.fn_max for c in layout.contacts])
-        worst_bound = float(max(np.max(lo - fn), np.max(fn - hi), 0.0))
-        F = (layout.force_map @ x).ravel()
-        for con in layout.problem.constraints:
-            v = con.C @ F
-            worst_bound = max(worst_bound, float(np.max(con.lower - v)),
-                              float(np.max(v - con.upper)))
-        return Admissibility(layout.residual(x), worst_cone, worst_bound)
+        return admissibility(layout, x, self.info.get("cone_mu"))
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of DESIGN §10."""
@@ -230,5 +203,9 @@ class Solution:
         }
         if self.message:
             out["message"] = self.message
+        if self.attained_with is not None:
+            out["attained_with"] = self.attained_with
+        if self.violation is not None:
+            out["violation"] = self.violation.to_dict()
         out.update(self.extra)
         return _json(out)

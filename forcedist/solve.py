@@ -2,20 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .backends import Backend, get_backend
-from .certificate import closest_balanceable, find_certificate
+from .certificate import Certificate, closest_balanceable, find_certificate
+from .conic import ConicProgram
 from .errors import InputError, UnknownNameError
 from .layout import Layout
-from .objectives import Outcome, get_objective
+from .objectives import Outcome, get_objective, outcome_from
 from .problem import DistributionProblem
 from .solution import Solution, contact_metrics
+from .verify import Admissibility, admissibility, polish
 
 FAMILY_SOLVERS: dict[str, str] = {
     "distribution": "forcedist.solve:solve_distribution",
@@ -80,32 +84,34 @@ def solve_distribution(
     opts = obj.parse_options(problem.objective.options)
     layout = Layout(problem)
     outcome = obj.run(layout, backend, opts)
-    return make_solution(layout, backend, outcome, problem.objective.name)
+    resolve = None
+    if obj.single_program():
+        def resolve() -> Outcome:
+            prog = obj.build(layout, opts)
+            return outcome_from(backend.solve(tightened(prog)), layout,
+                                recover=lambda x: obj.recover(x, layout, opts))
+    return make_solution(layout, backend, outcome, problem.objective.name, resolve)
 
 
-def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective: str) -> Solution:
-    """Turn an objective's outcome into a :class:`Solution` (metrics, certificate)."""
+def tightened(program: ConicProgram) -> ConicProgram:
+    """``program`` with a 100 times tighter solver tolerance (the gate's re-solve)."""
+    tol = max(1e-2 * (program.tolerance or 1e-10), 1e-14)
+    return dataclasses.replace(program, tolerance=tol)
+
+
+def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective: str,
+                  resolve: Callable[[], Outcome] | None = None) -> Solution:
+    """Turn an objective's outcome into a :class:`Solution` through the verification gate.
+
+    ``resolve`` (single-program objectives) solves the program again with tighter
+    tolerances, the gate's second recovery step (docs/design.md §Verification gate).
+    """
     n = layout.n
-    status = outcome.status
-    certificate = None
-    if status in ("infeasible", "solver_error") and outcome.x is None:
-        certificate = find_certificate(layout, backend, outcome.mu)
-        if certificate is not None and certificate.verified:
-            status = "infeasible"
-            near = closest_balanceable(layout, backend, outcome.mu)
-            if near is not None:
-                xc, dist = near
-                agg = layout.aggregate(xc)
-                certificate.closest_wrench = -(layout.G @ xc[: layout.nx])
-                certificate.distance = dist
-                certificate.closest_forces = agg.forces
-        elif status == "infeasible" and certificate is None:
-            status = "solver_error"
-            outcome.message = "infeasible, but no certificate could be computed"
+    v = settle(layout, backend, outcome, resolve)
     nan = np.full(n, np.nan)
     sol = Solution(
         kind="distribution",
-        status=status,
+        status=v.status,
         objective=objective,
         contacts=[c.name for c in layout.contacts],
         forces=np.full((n, 3), np.nan),
@@ -114,11 +120,13 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         utilization=nan.copy(),
         reference_point=layout.reference_point.copy(),
         solver=getattr(backend, "label", backend.name),
-        solve_time_s=outcome.solve_time_s,
-        certificate=certificate if status == "infeasible" else None,
+        solve_time_s=outcome.solve_time_s + v.solve_time_s,
+        certificate=v.certificate if v.status == "infeasible" else None,
+        attained_with=v.attained_with,
+        violation=v.violation,
         cone=layout.cone.describe(),
-        message=outcome.message,
-        info={"solves": outcome.solves, "layout": layout},
+        message=v.message,
+        info={"solves": outcome.solves + v.solves, "layout": layout, "cone_mu": v.cone_mu},
     )
     for key in ("margin_level", "mu_required"):
         if key in outcome.values:
@@ -127,8 +135,8 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         if key not in ("margin_level", "mu_required", "extra"):
             sol.info[key] = value
     sol.extra.update(outcome.values.get("extra", {}))  # objective results for the JSON
-    if status == "optimal" and outcome.x is not None:
-        x = outcome.x[: layout.nx]
+    if v.status == "optimal" and v.x is not None:
+        x = v.x[: layout.nx]
         agg = layout.aggregate(x)
         metrics = contact_metrics(layout.contacts, agg.forces, agg.moments)
         sol.forces, sol.moments = agg.forces, agg.moments
@@ -136,11 +144,177 @@ def make_solution(layout: Layout, backend: Backend, outcome: Outcome, objective:
         sol.residual = layout.residual(x)
         sol.info["x"] = x
         sol.info["metrics"] = metrics
+        sol.info["admissibility"] = v.violation_checked
         sol.extra.update(_contact_extras(layout, agg.forces, agg.moments))
+    elif v.x is not None:
+        sol.info["candidate_x"] = v.x  # the best distribution that failed the gate
     annotate = getattr(layout.problem.robot, "annotate", None)
     if callable(annotate):
         annotate(sol, layout)  # robot stances add joint_names and torques (DESIGN §7)
     return sol
+
+
+@dataclass
+class Verdict:
+    """What the verification gate decided about an objective's outcome.
+
+    Attributes
+    ----------
+    status
+        The final status (one of :data:`~forcedist.solution.STATUSES`).
+    x
+        The verified distribution (``optimal``), or the best one that failed (``inaccurate``).
+    certificate
+        A verified certificate (``infeasible``).
+    violation
+        The gate's amounts of ``x`` when it failed (``inaccurate``).
+    violation_checked
+        The gate's amounts of an ``optimal`` ``x``.
+    cone_mu
+        Per-contact friction coefficients the distribution was checked against (``None``:
+        the contacts' own).
+    """
+
+    status: str
+    message: str = ""
+    x: np.ndarray | None = None
+    certificate: Certificate | None = None
+    violation: Admissibility | None = None
+    violation_checked: Admissibility | None = None
+    attained_with: str | None = None
+    cone_mu: np.ndarray | None = None
+    solves: int = 0
+    solve_time_s: float = 0.0
+
+
+def _cone_mu(layout: Layout, outcome: Outcome) -> np.ndarray | None:
+    """The cones an outcome's distribution refers to: ``outcome.mu``, or ``mu_required`` at
+    every contact (min_friction), or ``None`` (the contacts' own)."""
+    if outcome.mu is not None:
+        return np.asarray(outcome.mu, dtype=float)
+    mu = outcome.values.get("mu_required")
+    if mu is not None and np.isfinite(mu):
+        return np.full(layout.n, float(mu))
+    return None
+
+
+def _join(*parts: str) -> str:
+    return "; ".join(p for p in parts if p)
+
+
+def _checked(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None
+             ) -> tuple[np.ndarray, Admissibility, bool]:
+    """The gate on ``x``, then on its polish if it fails: ``(x, amounts, polished)``."""
+    adm = admissibility(layout, x, cone_mu)
+    if adm.passed:
+        return x, adm, False
+    xp = polish(layout, x, cone_mu)
+    adm_p = admissibility(layout, xp, cone_mu)
+    if adm_p.passed or adm_p.worst < adm.worst:
+        return xp, adm_p, True
+    return x, adm, False
+
+
+def settle(layout: Layout, backend: Backend, outcome: Outcome,
+           resolve: Callable[[], Outcome] | None = None) -> Verdict:
+    """The verification gate and its recovery (docs/design.md §Verification gate).
+
+    A distribution the solver claims optimal (at full or reduced accuracy) is ``optimal``
+    only if :func:`~forcedist.verify.admissibility` passes, on the answer itself, on its
+    :func:`~forcedist.verify.polish`, or on those of a re-solve with tighter tolerances
+    (``resolve``).  Failing all, a verified certificate makes it ``infeasible``, else it is
+    ``inaccurate`` with the amounts.  ``infeasible`` needs a certificate that verifies; a
+    claim without one is re-solved once (``resolve``) and else ``inaccurate``
+    ("undecided").  A reduced-accuracy ``unbounded`` is ``inaccurate`` unless the re-solve
+    confirms it.
+    """
+    v = Verdict(outcome.status, outcome.message, cone_mu=_cone_mu(layout, outcome),
+                attained_with=outcome.attained_with)
+    claimed = outcome.claimed if outcome.status == "inaccurate" else outcome.status
+    accuracy = f"the solver's reduced-accuracy answer ({outcome.message})" if (
+        outcome.status == "inaccurate") else ""
+    retry: Outcome | None = None
+
+    def again() -> Outcome | None:
+        nonlocal retry
+        if resolve is not None and retry is None:
+            retry = resolve()
+            v.solves += retry.solves
+            v.solve_time_s += retry.solve_time_s
+        return retry
+
+    if claimed == "optimal" and outcome.x is None:
+        claimed, v.status = "solver_error", "solver_error"
+        v.message = _join(outcome.message, "no distribution was returned")
+    if claimed == "optimal":
+        x, adm, polished = _checked(layout, outcome.x, v.cone_mu)
+        if adm.passed:
+            note = "verified after a polish step" if polished else "verified"
+            return _optimal(v, x, adm, f"{accuracy}, {note}" if accuracy else
+                            _join(outcome.message, note if polished else ""))
+        tight = again()
+        if tight is not None and tight.claimed == "optimal" and tight.x is not None:
+            x2, adm2, _ = _checked(layout, tight.x, v.cone_mu)
+            if adm2.passed:
+                return _optimal(v, x2, adm2, "verified after a re-solve with tighter "
+                                "tolerances")
+            if adm2.worst < adm.worst:
+                x, adm = x2, adm2
+        cert = find_certificate(layout, backend, v.cone_mu)
+        v.solves += 1
+        if cert is not None and cert.verified:
+            v.message = ("the solver's distribution fails verification "
+                         f"({adm.describe()}); a verified certificate proves infeasibility")
+            return _infeasible(layout, backend, v, cert)
+        v.status, v.x, v.violation = "inaccurate", x, adm
+        v.message = _join(accuracy, "the distribution fails the verification gate "
+                          f"({adm.describe()}) after a polish step"
+                          + (" and a re-solve with tighter tolerances" if resolve else ""))
+        return v
+    if claimed in ("infeasible", "solver_error"):
+        cert = find_certificate(layout, backend, outcome.mu)
+        v.solves += 1
+        if cert is not None and cert.verified:
+            return _infeasible(layout, backend, v, cert)
+        tight = again()
+        if tight is not None and tight.claimed == "optimal" and tight.x is not None:
+            x2, adm2, _ = _checked(layout, tight.x, v.cone_mu)
+            if adm2.passed:
+                return _optimal(v, x2, adm2, f"the first solve said {claimed} "
+                                f"({outcome.message}); a tighter re-solve found a "
+                                "verified distribution")
+        if claimed == "infeasible":
+            v.status = "inaccurate"
+            v.message = ("undecided: the solver reported infeasible "
+                         f"({outcome.message}) but no certificate verifies")
+        return v
+    if claimed == "unbounded" and outcome.status == "inaccurate":
+        tight = again()
+        if tight is not None and tight.status == "unbounded":
+            v.status, v.message = "unbounded", tight.message
+        else:
+            v.status = "inaccurate"
+            v.message = f"undecided: {accuracy} claims unbounded"
+        return v
+    return v
+
+
+def _optimal(v: Verdict, x: np.ndarray, adm: Admissibility, message: str) -> Verdict:
+    v.status, v.x, v.violation_checked, v.message = "optimal", x, adm, message
+    return v
+
+
+def _infeasible(layout: Layout, backend: Backend, v: Verdict, cert: Certificate) -> Verdict:
+    """Status ``infeasible`` with the certificate and the closest balanceable wrench."""
+    v.status, v.certificate, v.x = "infeasible", cert, None
+    near = closest_balanceable(layout, backend, v.cone_mu)
+    v.solves += 1
+    if near is not None:
+        xc, dist = near
+        cert.closest_wrench = -(layout.G @ xc[: layout.nx])
+        cert.distance = dist
+        cert.closest_forces = layout.aggregate(xc).forces
+    return v
 
 
 def _contact_extras(layout: Layout, forces: np.ndarray, moments: np.ndarray) -> dict[str, Any]:

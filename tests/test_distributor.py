@@ -22,7 +22,8 @@ def test_distributor_matches_fresh_solves(seed):
     for _ in range(3):
         w = problem.wrench * rng.uniform(0.8, 1.2)
         sol = dist.solve(wrench=w)
-        fresh = fd.solve(problem.replace(body=fd.Body(point=problem.reference_point, wrench=w)))
+        fresh = fd.solve(problem.replace(body=fd.Body(mass=0.0, point=problem.reference_point,
+                                                      wrench=w)))
         assert sol.status == fresh.status
         if sol.status == "optimal":
             assert np.linalg.norm(sol.forces - fresh.forces) <= 1e-6 * load_scale(problem)
@@ -32,7 +33,7 @@ def test_distributor_matches_fresh_solves(seed):
     sol = dist.solve(positions=positions, normals=normals)
     moved = dist.problem
     assert np.allclose([c.position for c in moved.contacts], positions)
-    body = fd.Body(point=problem.reference_point, wrench=dist.layout.w)
+    body = fd.Body(mass=0.0, point=problem.reference_point, wrench=dist.layout.w)
     fresh = fd.solve(moved.replace(body=body))
     assert sol.status == fresh.status
     if sol.status == "optimal":

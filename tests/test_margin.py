@@ -354,7 +354,8 @@ def test_distributor_resolves_match_fresh_bisection(name):
     prio = np.array([c.priority for c in problem.contacts])
     for w in _loads(problem, 6, 1):
         sol = dist.solve(wrench=w)
-        fresh_problem = problem.replace(body=fd.Body(point=problem.reference_point, wrench=w))
+        fresh_problem = problem.replace(body=fd.Body(mass=0.0, point=problem.reference_point,
+                                                     wrench=w))
         ref = fd.solve(fresh_problem, objective="max_margin", algorithm="bisection", tol=1e-9)
         assert sol.status == ref.status
         if sol.status != "optimal":

@@ -61,7 +61,7 @@ def test_trial_value_is_invariant_to_the_load_scale(name):
     unique: surface vertices)."""
     problem = fd.load_problem(PROBLEMS / name)
     big = problem.replace(
-        body=fd.Body(point=problem.reference_point, wrench=100.0 * problem.wrench),
+        body=fd.Body(mass=0.0, point=problem.reference_point, wrench=100.0 * problem.wrench),
         contacts=tuple(replace(c, fn_min=100.0 * c.fn_min, fn_max=100.0 * c.fn_max)
                        for c in problem.contacts))
     small, large = _program(problem), _program(big)

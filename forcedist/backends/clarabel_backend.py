@@ -12,13 +12,15 @@ from ..conic import ConicProgram
 from .base import Backend, PersistentSolver, RawResult, csc_with_values
 
 _STATUS = {
-    "Solved": "optimal",
-    "AlmostSolved": "optimal",
-    "PrimalInfeasible": "infeasible",
-    "AlmostPrimalInfeasible": "infeasible",
-    "DualInfeasible": "unbounded",
-    "AlmostDualInfeasible": "unbounded",
+    "Solved": ("optimal", "optimal"),
+    "AlmostSolved": ("inaccurate", "optimal"),
+    "PrimalInfeasible": ("infeasible", "infeasible"),
+    "AlmostPrimalInfeasible": ("inaccurate", "infeasible"),
+    "DualInfeasible": ("unbounded", "unbounded"),
+    "AlmostDualInfeasible": ("inaccurate", "unbounded"),
 }
+"""Clarabel's status word -> (RawResult status, what the solver claimed); others (iteration
+or time limits, numerical errors) are ``solver_error``."""
 
 
 def _cones(program: ConicProgram) -> list:
@@ -49,15 +51,39 @@ def _settings(persistent: bool, tolerance: float | None = None) -> clarabel.Defa
     return s
 
 
-def _result(solver: clarabel.DefaultSolver, start: float) -> RawResult:
-    sol = solver.solve()
+def _result(solver: clarabel.DefaultSolver | None, start: float, error: str = "") -> RawResult:
+    """Solve and map the answer; a foreign exception of the solver is ``solver_error``."""
+    if solver is None:
+        return RawResult("solver_error", None, float("nan"), time.perf_counter() - start, error)
+    try:
+        sol = solver.solve()
+    except Exception as err:  # the solver's own failure, reported as a status
+        return RawResult("solver_error", None, float("nan"), time.perf_counter() - start,
+                         _describe(err))
     elapsed = time.perf_counter() - start
     word = str(sol.status).split(".")[-1]
-    status = _STATUS.get(word, "solver_error")
-    if status != "optimal":
-        return RawResult(status, None, float("nan"), elapsed, word)
-    return RawResult(status, np.asarray(sol.x), float(sol.obj_val), elapsed, word,
-                     np.asarray(sol.z))
+    status, claimed = _STATUS.get(word, ("solver_error", "solver_error"))
+    if claimed != "optimal":
+        return RawResult(status, None, float("nan"), elapsed, word, claimed=claimed)
+    x = np.asarray(sol.x)
+    if not np.all(np.isfinite(x)):
+        return RawResult("solver_error", None, float("nan"), elapsed, f"{word} (non-finite x)")
+    return RawResult(status, x, float(sol.obj_val), elapsed, word, np.asarray(sol.z),
+                     claimed=claimed)
+
+
+def _describe(err: BaseException) -> str:
+    return f"clarabel raised {type(err).__name__}: {err}"
+
+
+def _new_solver(program: ConicProgram, cones: list, persistent: bool
+                ) -> tuple[clarabel.DefaultSolver | None, str]:
+    """A Clarabel solver for ``program``, or ``None`` and the reason it refused the data."""
+    try:
+        return clarabel.DefaultSolver(program.P, program.q, program.A, program.b, cones,
+                                      _settings(persistent, program.tolerance)), ""
+    except Exception as err:  # e.g. data Clarabel rejects: a status, not a traceback
+        return None, _describe(err)
 
 
 class ClarabelBackend(Backend):
@@ -66,15 +92,12 @@ class ClarabelBackend(Backend):
     name = "clarabel"
     requires = "clarabel"
 
-    def solve(self, program: ConicProgram) -> RawResult:
+    def _solve(self, program: ConicProgram) -> RawResult:
         start = time.perf_counter()
-        solver = clarabel.DefaultSolver(
-            program.P, program.q, program.A, program.b, _cones(program),
-            _settings(False, program.tolerance),
-        )
-        return _result(solver, start)
+        solver, error = _new_solver(program, _cones(program), False)
+        return _result(solver, start, error)
 
-    def persistent(self, program: ConicProgram) -> PersistentSolver:
+    def _persistent(self, program: ConicProgram) -> PersistentSolver:
         return ClarabelPersistent(program)
 
 
@@ -85,11 +108,7 @@ class ClarabelPersistent(PersistentSolver):
         self._program = program
         self._pending: dict[str, np.ndarray] = {}  # update_values not yet in _program
         self._cones = _cones(program)
-        self._solver = self._new(program)
-
-    def _new(self, program: ConicProgram) -> clarabel.DefaultSolver:
-        return clarabel.DefaultSolver(program.P, program.q, program.A, program.b, self._cones,
-                                      _settings(True, program.tolerance))
+        self._solver, self._error = _new_solver(program, self._cones, True)
 
     @property
     def program(self) -> ConicProgram:  # type: ignore[override]
@@ -108,9 +127,10 @@ class ClarabelPersistent(PersistentSolver):
             p.P if P is None else sp.csc_matrix(P), p.q if q is None else np.asarray(q, float),
             p.A if A is None else sp.csc_matrix(A), p.b if b is None else np.asarray(b, float),
             p.cones, p.tolerance)
-        if not (_same_structure(new.A, p.A) and _same_structure(new.P, p.P)):
+        if self._solver is None or not (_same_structure(new.A, p.A)
+                                        and _same_structure(new.P, p.P)):
             self._program = new
-            self._solver = self._new(new)
+            self._solver, self._error = _new_solver(new, self._cones, True)
             return
         kwargs: dict = {}
         if A is not None:
@@ -123,7 +143,16 @@ class ClarabelPersistent(PersistentSolver):
             kwargs["q"] = new.q
         self._program = new
         if kwargs:
+            self._apply(kwargs)
+
+    def _apply(self, kwargs: dict) -> None:
+        """Clarabel's in-place update; data it rejects is reported by the next solve."""
+        if self._solver is None:
+            return
+        try:
             self._solver.update(**kwargs)
+        except Exception as err:  # e.g. non-finite values
+            self._solver, self._error = None, _describe(err)
 
     def update_values(self, A=None, b=None, q=None, P=None) -> None:  # type: ignore[no-untyped-def]
         """As :meth:`PersistentSolver.update_values`.  The arrays are kept for
@@ -138,11 +167,14 @@ class ClarabelPersistent(PersistentSolver):
         if P is not None:
             kwargs["P"] = P
         if kwargs:
-            self._solver.update(**kwargs)
             self._pending.update(kwargs)
+            if self._solver is None:  # a rejected earlier update: start afresh
+                self._solver, self._error = _new_solver(self.program, self._cones, True)
+            else:
+                self._apply(kwargs)
 
     def solve(self) -> RawResult:
-        return _result(self._solver, time.perf_counter())
+        return _result(self._solver, time.perf_counter(), self._error)
 
 
 def _same_structure(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:

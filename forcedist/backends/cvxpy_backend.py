@@ -7,19 +7,25 @@ import time
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC, SOLVER_MAP_QP
 
 from ..conic import ConicProgram
 from ..errors import UnknownNameError
 from .base import Backend, RawResult
 
+_CONE_CLASSES = {"nonneg": "NonNeg", "soc": "SOC", "pow3": "PowCone3D"}
+"""forcedist cone kind -> cvxpy constraint class a solver must support."""
+
 _STATUS = {
-    cp.OPTIMAL: "optimal",
-    cp.OPTIMAL_INACCURATE: "optimal",
-    cp.INFEASIBLE: "infeasible",
-    cp.INFEASIBLE_INACCURATE: "infeasible",
-    cp.UNBOUNDED: "unbounded",
-    cp.UNBOUNDED_INACCURATE: "unbounded",
+    cp.OPTIMAL: ("optimal", "optimal"),
+    cp.OPTIMAL_INACCURATE: ("inaccurate", "optimal"),
+    cp.INFEASIBLE: ("infeasible", "infeasible"),
+    cp.INFEASIBLE_INACCURATE: ("inaccurate", "infeasible"),
+    cp.UNBOUNDED: ("unbounded", "unbounded"),
+    cp.UNBOUNDED_INACCURATE: ("inaccurate", "unbounded"),
 }
+"""cvxpy's status -> (RawResult status, what the solver claimed); others are
+``solver_error``."""
 
 
 _TIGHT = {
@@ -52,7 +58,24 @@ class CvxpyBackend(Backend):
         else:
             self._solver = option.upper()
 
-    def solve(self, program: ConicProgram) -> RawResult:
+    def accepts(self, program: ConicProgram) -> str | None:
+        """What the chosen cvxpy solver can take: its constraint cones, and a quadratic
+        objective only if it is a QP solver or has second-order cones."""
+        conic = SOLVER_MAP_CONIC.get(self._solver)
+        names = {c.__name__ for c in conic.SUPPORTED_CONSTRAINTS} if conic else set()
+        qp = self._solver in SOLVER_MAP_QP
+        takes = {"zero"} | {k for k, cls in _CONE_CLASSES.items() if cls in names}
+        if qp:
+            takes |= {"zero", "nonneg"}
+        bad = sorted({c.kind for c in program.cones} - takes)
+        if bad:
+            return (f"it has {', '.join(bad)} cones; cvxpy:{self._solver} takes "
+                    f"{', '.join(sorted(takes))}")
+        if program.P.nnz and not (qp or "SOC" in names):
+            return f"it has a quadratic objective; cvxpy:{self._solver} solves linear programs"
+        return None
+
+    def _solve(self, program: ConicProgram) -> RawResult:
         x = cp.Variable(program.num_vars)
         s = program.b - program.A @ x
         cons = []
@@ -75,23 +98,28 @@ class CvxpyBackend(Backend):
         else:
             obj = program.q @ x
         prob = cp.Problem(cp.Minimize(obj), cons)
+        opts = dict(_TIGHT.get(self._solver, {}))
+        if program.tolerance is not None and self._solver == "CLARABEL":
+            opts.update(tol_gap_abs=program.tolerance, tol_gap_rel=program.tolerance,
+                        tol_feas=max(min(program.tolerance, 1e-10), 1e-12))
         start = time.perf_counter()
         try:
-            opts = dict(_TIGHT.get(self._solver, {}))
-            if program.tolerance is not None and self._solver == "CLARABEL":
-                opts.update(tol_gap_abs=program.tolerance, tol_gap_rel=program.tolerance,
-                            tol_feas=max(min(program.tolerance, 1e-10), 1e-12))
             prob.solve(solver=self._solver, **opts)
-        except cp.error.SolverError as err:
+        except Exception as err:  # the solver's own failure (cvxpy's or foreign): a status
             return RawResult("solver_error", None, float("nan"),
-                             time.perf_counter() - start, str(err))
+                             time.perf_counter() - start, f"{type(err).__name__}: {err}")
         elapsed = time.perf_counter() - start
-        status = _STATUS.get(prob.status, "solver_error")
-        xv = np.asarray(x.value) if status == "optimal" and x.value is not None else None
-        if status == "optimal" and xv is None:
-            status = "solver_error"
-        val = float(prob.value) if status == "optimal" else float("nan")
-        return RawResult(status, xv, val, elapsed, str(prob.status))
+        status, claimed = _STATUS.get(prob.status, ("solver_error", "solver_error"))
+        xv = None
+        if claimed == "optimal" and x.value is not None:
+            xv = np.asarray(x.value, dtype=float)
+            if not np.all(np.isfinite(xv)):
+                xv = None
+        if claimed == "optimal" and xv is None:
+            return RawResult("solver_error", None, float("nan"), elapsed,
+                             f"{prob.status} without a solution")
+        val = float(prob.value) if xv is not None else float("nan")
+        return RawResult(status, xv, val, elapsed, str(prob.status), claimed=claimed)
 
     @property
     def label(self) -> str:

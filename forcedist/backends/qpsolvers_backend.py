@@ -3,7 +3,9 @@
 Only programs with zero and non-negative cones (pyramid friction cones, quadratic or
 linear objectives) can be stated as a QP; others are refused with a clear reason.
 A QP solver does not tell infeasibility apart from failure: forcedist reports
-``infeasible`` only when it can then produce and verify a certificate.
+``infeasible`` only when it can then produce and verify a certificate.  Nor does it report
+its accuracy: a found solution is returned as ``optimal`` and the verification gate
+(:mod:`forcedist.verify`) decides.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import qpsolvers
 import scipy.sparse as sp
 
 from ..conic import ConicProgram
-from ..errors import UnknownNameError, UnsupportedProblemError
+from ..errors import UnknownNameError
 from .base import Backend, RawResult
 
 _PREFERRED = ("clarabel", "osqp", "highs", "proxqp", "piqp", "daqp", "quadprog", "cvxopt")
@@ -47,11 +49,7 @@ class QpsolversBackend(Backend):
     def label(self) -> str:
         return f"qpsolvers:{self._qp}"
 
-    def solve(self, program: ConicProgram) -> RawResult:
-        reason = self.accepts(program)
-        if reason is not None:
-            raise UnsupportedProblemError(self.label, reason + " (use --cone pyramid or "
-                                          "another solver)")
+    def _solve(self, program: ConicProgram) -> RawResult:
         A_eq, b_eq, G, h = [], [], [], []
         row = 0
         for c in program.cones:
@@ -74,10 +72,18 @@ class QpsolversBackend(Backend):
             np.concatenate(b_eq) if b_eq else None,
         )
         start = time.perf_counter()
-        sol = qpsolvers.solve_problem(problem, solver=self._qp, **_TIGHT.get(self._qp, {}))
+        try:
+            sol = qpsolvers.solve_problem(problem, solver=self._qp, **_TIGHT.get(self._qp, {}))
+        except Exception as err:  # the QP solver's own failure: a status, not a traceback
+            return RawResult("solver_error", None, float("nan"), time.perf_counter() - start,
+                             f"{self.label} raised {type(err).__name__}: {err}")
         elapsed = time.perf_counter() - start
         if not sol.found or sol.x is None:
             return RawResult("solver_error", None, float("nan"), elapsed, "not found")
-        x = np.asarray(sol.x)
+        x = np.asarray(sol.x, dtype=float)
+        if not np.all(np.isfinite(x)):
+            return RawResult("solver_error", None, float("nan"), elapsed, "non-finite x")
         val = float(0.5 * x @ (full @ x) + program.q @ x)
+        # no accuracy information: "optimal" here is only the solver's word, which the
+        # verification gate (forcedist.verify) checks before any answer is reported
         return RawResult("optimal", x, val, elapsed, "found")

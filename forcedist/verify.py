@@ -1,0 +1,427 @@
+"""The verification gate: an independent check of a distribution, and its polish step.
+
+Every distribution a solver returns is checked here against the constraints it was solved
+under, from the problem data alone (no solver): equilibrium, friction cones, normal-force
+bounds and linear force constraints (docs/design.md §Verification gate).
+
+Scales
+------
+``F`` (:func:`load_scale`) [N] is the largest force the problem itself implies: ``||w_F||``,
+``||w_M|| / L``, every ``fn_min``, and every linear constraint that excludes zero
+(``dist(0, [lower, upper]) / ||C_j||``).  ``L`` (:func:`length_scale`) [m] is the contact
+spread about the reference point: the largest distance of a contact point from ``o`` (and
+the largest torsion radius).  Neither has a floor, so a problem scaled by any factor is
+judged by the same relative numbers.
+
+Thresholds (``GATE_RTOL = 1e-8``)
+---------------------------------
+============================  =====================================================
+equilibrium, force part       ``||sum f + w_F|| <= 1e-8 F``  [N]
+equilibrium, moment part      ``||sum (p - o) x f + m + w_M|| <= 1e-8 L F``  [N·m]
+friction cones                distance of each atom's force to its cone ``<= 1e-8 F``
+normal-force bounds           excess ``<= 1e-8 max(F, |bound|)``
+linear force constraints      excess ``<= 1e-8 max(||C_j|| F, |bound_j|)``
+============================  =====================================================
+
+The cone distance is Euclidean in the atom's local coordinates ``(ft1, ft2, fn, m/gamma)``
+[N], so a pulling force in a nearly closed cone counts fully (the solver rows scaled by
+``sin(atan mu)`` would hide it).  ``F`` in these thresholds is never taken below
+``ROUNDOFF`` times the largest atom force: a sum of forces cannot be evaluated more
+precisely than that.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import nnls
+
+from .cones import ConeSpec, cone_rows
+
+if TYPE_CHECKING:
+    from .layout import Layout
+
+GATE_RTOL = 1e-8
+"""Relative threshold of every check of the gate (see the module docstring)."""
+ROUNDOFF = 1e-5
+"""The gate's ``F`` is at least ``ROUNDOFF x`` the largest atom force [-] (≈ 1e-13 of it
+for each residual: a few hundred ulp of a sum of forces)."""
+ACTIVE_RTOL = 1e-6
+"""Polish: a cone, bound or linear row whose slack is within ``ACTIVE_RTOL F`` is active."""
+POLISH_REACH = 1e-7
+"""Polish moves a distribution by at most ``POLISH_REACH F`` (metric norm) [-]: it removes
+a solver's round-off, never replaces a wrong answer by another admissible one."""
+
+
+# ----- scales ----------------------------------------------------------------------------
+def length_scale(layout: Layout) -> float:
+    """Contact spread ``L`` about the reference point [m].
+
+    The largest distance ``||p_k - o||`` over every atom (surface vertices included), or
+    the largest soft-finger torsion radius if that is larger.  When every contact sits at
+    ``o`` and none has torsion, the contacts cannot produce a moment at all and any length
+    serves: 1 m is returned.
+    """
+    if not layout.atoms:
+        return 1.0
+    pts = np.array([a.position for a in layout.atoms]) - layout.reference_point
+    spread = float(np.max(np.linalg.norm(pts, axis=1)))
+    gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
+    spread = max(spread, float(gamma))
+    return spread if math.isfinite(spread) and spread > 0.0 else 1.0
+
+
+def load_scale(layout: Layout, length: float | None = None) -> float:
+    """Load scale ``F`` of a distribution problem [N] (no floor).
+
+    The largest of ``||w_F||``, ``||w_M|| / L``, every contact's ``fn_min`` and, for every
+    linear constraint row whose interval ``[lower_j, upper_j]`` excludes 0, the least force
+    ``dist(0, [lower_j, upper_j]) / ||C_j||`` it implies.  If all of them are zero (an
+    unloaded problem without lower limits, whose distribution may be zero) the largest
+    finite ``fn_max`` is used, the only force the problem still names; with none of those
+    either, 1 N (the thresholds must be positive, and any value is then as good).
+    """
+    w = np.asarray(layout.w, dtype=float)
+    L = length_scale(layout) if length is None else length
+    best = max(float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:])) / L)
+    for c in layout.contacts:
+        best = max(best, float(c.fn_min))
+    for con in layout.problem.constraints:
+        norms = np.linalg.norm(con.C, axis=1)
+        gap = np.maximum(np.maximum(con.lower, 0.0), np.maximum(-con.upper, 0.0))
+        use = (norms > 0.0) & np.isfinite(gap) & (gap > 0.0)
+        if use.any():
+            best = max(best, float(np.max(gap[use] / norms[use])))
+    if math.isfinite(best) and best > 0.0:
+        return best
+    tops = [float(c.fn_max) for c in layout.contacts if math.isfinite(c.fn_max) and c.fn_max > 0]
+    return max(tops) if tops else 1.0
+
+
+# ----- the check -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Admissibility:
+    """How well a distribution satisfies the constraints it was solved under.
+
+    Attributes
+    ----------
+    residual
+        Equilibrium residual ``||G x + w||`` [N, N·m mixed].
+    cone_violation
+        Largest distance of an atom's local force ``(ft1, ft2, fn, m/gamma)`` to its
+        friction cone (as solved: exact or pyramid) [N]; 0 inside.
+    bound_violation
+        Largest excess over ``fn_min <= fn <= fn_max`` [N] and over the linear limits (in
+        their own units); 0 inside.
+    force_residual
+        ``||sum f + w_F||`` [N].
+    moment_residual
+        ``||sum (p - o) x f + m + w_M||`` [N·m].
+    load_scale, length_scale
+        ``F`` [N] and ``L`` [m] the thresholds refer to (``F`` after its round-off floor).
+    ratios
+        Each amount divided by its threshold scale (``force``, ``moment``, ``cone``,
+        ``bounds``, ``linear``); the gate passes when every ratio is ``<= GATE_RTOL``.
+    """
+
+    residual: float
+    cone_violation: float
+    bound_violation: float
+    force_residual: float = 0.0
+    moment_residual: float = 0.0
+    load_scale: float = 1.0
+    length_scale: float = 1.0
+    ratios: dict[str, float] = field(default_factory=dict)
+
+    def ok(self, tol: float) -> bool:
+        """True when residual, cone and bound violations are all within ``tol`` (absolute)."""
+        return max(self.residual, self.cone_violation, self.bound_violation) <= tol
+
+    @property
+    def failed(self) -> list[str]:
+        """Names of the checks above ``GATE_RTOL`` (empty when the gate passes)."""
+        return [k for k, r in self.ratios.items() if not r <= GATE_RTOL]
+
+    @property
+    def passed(self) -> bool:
+        """Whether the verification gate passes."""
+        return bool(self.ratios) and not self.failed
+
+    @property
+    def worst(self) -> float:
+        """The largest ratio (``inf`` when some amount is not finite)."""
+        vals = [r if math.isfinite(r) else math.inf for r in self.ratios.values()]
+        return max(vals, default=math.inf)
+
+    def describe(self) -> str:
+        """The failed checks in words, e.g. ``"cone 3.1e-05 > 1e-08"``."""
+        return ", ".join(f"{k} {self.ratios[k]:.2g} > {GATE_RTOL:g}" for k in self.failed)
+
+    def to_dict(self) -> dict:
+        return {"residual": self.residual, "force_residual": self.force_residual,
+                "moment_residual": self.moment_residual, "cone_violation": self.cone_violation,
+                "bound_violation": self.bound_violation, "load_scale": self.load_scale,
+                "length_scale": self.length_scale, "relative": dict(self.ratios)}
+
+
+def atom_mus(layout: Layout, cone_mu: np.ndarray | None) -> list[float]:
+    """Friction coefficient of each atom: its own, or ``cone_mu`` of its contact."""
+    if cone_mu is None:
+        return [a.mu for a in layout.atoms]
+    return [float(cone_mu[layout.atom_contact[k]]) for k in range(len(layout.atoms))]
+
+
+def _metric(layout: Layout) -> np.ndarray:
+    """``S`` with ``S x`` in [N]: torsional moments divided by their radius, shape ``(nx,)``."""
+    s = np.ones(layout.nx)
+    for k, a in enumerate(layout.atoms):
+        if a.torsion is not None:
+            s[layout.offsets[k] + 3] = 1.0 / a.torsion
+    return s
+
+
+def _project_atom(v: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec
+                  ) -> np.ndarray:
+    """Projection of an atom's metric coordinates ``v = (ft1, ft2, fn[, m/gamma])`` [N] onto
+    its cone (Euclidean in ``v``, except the exact soft-finger cone: Euclidean in
+    ``(ft, mu m/gamma, fn)``)."""
+    if mu <= 0.0:  # frictionless: only fn >= 0
+        out = np.zeros_like(v)
+        out[2] = max(v[2], 0.0)
+        return out
+    if spec.type == "exact" and math.isfinite(mu):
+        t = v[[0, 1]] if torsion is None else np.array([v[0], v[1], mu * v[3]])
+        r = float(np.linalg.norm(t))
+        fn = float(v[2])
+        if r <= mu * fn:
+            return v.copy()
+        if mu * r <= -fn:
+            return np.zeros_like(v)
+        sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
+        ell = r * sa + fn * ca
+        t_new = t * (ell * sa / r)
+        out = np.empty_like(v)
+        out[0], out[1], out[2] = t_new[0], t_new[1], ell * ca
+        if torsion is not None:
+            out[3] = t_new[2] / mu
+        return out
+    D = _metric_rows(mu, torsion, spec)
+    if np.all(D @ v >= 0.0):
+        return v.copy()
+    lam, _ = nnls(-D.T, v)
+    return v + D.T @ lam
+
+
+@functools.lru_cache(maxsize=256)
+def _metric_rows(mu: float, torsion: float | None, spec: ConeSpec) -> np.ndarray:
+    """Unit rows ``D`` with the cone ``{v : D v >= 0}`` in metric coordinates (pyramids, the
+    half-space of an unlimited ``mu``)."""
+    rows = []
+    for r in cone_rows(mu, torsion, spec):
+        D = r.D.copy()
+        if r.kind == "zero":
+            D = np.vstack([D, -D])
+        rows.append(D)
+    D = np.vstack(rows)
+    if torsion is not None:
+        D[:, 3] *= torsion  # rows on (.., m) -> rows on (.., m/gamma)
+    D = D / np.linalg.norm(D, axis=1, keepdims=True)
+    D.flags.writeable = False  # (cached)
+    return D
+
+
+def _wedge_distance(r: np.ndarray, fn: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """Distance of ``(r, fn)`` (``r >= 0``) to the 2-D wedge ``r <= mu fn`` [N]."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        a = np.arctan(mu)
+        boundary = r * np.cos(a) - fn * np.sin(a)
+        out = np.where(mu * r <= -fn, np.hypot(r, fn), boundary)
+    return np.where(r <= mu * fn, 0.0, np.maximum(out, 0.0))
+
+
+def cone_distances(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = None
+                   ) -> np.ndarray:
+    """Distance [N] of every atom's force to its friction cone, shape ``(atoms,)``.
+
+    Euclidean in ``(ft1, ft2, fn, m/gamma)``; for an exact soft-finger cone the largest of
+    the distances to its force cone ``||f_t|| <= mu fn``, its torsion cone
+    ``|m|/gamma <= fn`` and the combined cone in ``(f_t, mu m/gamma, fn)`` (each zero
+    exactly inside the cone; the cone itself has no closed-form projection).
+    """
+    v = _metric(layout) * np.asarray(x, dtype=float)[: layout.nx]
+    off = np.asarray(layout.offsets)
+    mu = np.asarray(atom_mus(layout, cone_mu), dtype=float)
+    soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
+    ft = np.hypot(v[off], v[off + 1])
+    fn = v[off + 2]
+    m = np.where(soft, v[np.minimum(off + 3, layout.nx - 1)], 0.0)
+    out = np.zeros(len(layout.atoms))
+    plain = mu <= 0.0  # frictionless: only a push along the normal
+    out[plain] = np.sqrt(ft[plain] ** 2 + m[plain] ** 2 + np.minimum(fn[plain], 0.0) ** 2)
+    exact = ~plain & np.isfinite(mu) & (layout.cone.type == "exact")
+    if exact.any():
+        d = _wedge_distance(ft[exact], fn[exact], mu[exact])
+        sf = soft[exact]
+        if sf.any():
+            mm, ff, uu = m[exact], fn[exact], mu[exact]
+            d = np.where(sf, np.maximum.reduce([
+                d, _wedge_distance(np.abs(mm), ff, np.ones_like(uu)),
+                _wedge_distance(np.hypot(ft[exact], uu * mm), ff, uu)]), d)
+        out[exact] = d
+    for k in np.flatnonzero(~plain & ~exact):  # pyramids, and the half-space of mu = inf
+        a = layout.atoms[k]
+        vk = v[off[k] : off[k] + a.size]
+        D = _metric_rows(float(mu[k]), a.torsion, layout.cone)
+        if np.any(D @ vk < 0.0):
+            lam, _ = nnls(-D.T, vk)
+            out[k] = float(np.linalg.norm(D.T @ lam))
+    return out
+
+
+def _bound_rows(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every bounded row on ``x``: ``(M, lower, upper)``: contacts' ``fn``, then the linear
+    constraint rows."""
+    from .certificate import linear_rows
+
+    lo = np.array([c.fn_min for c in layout.contacts])
+    hi = np.array([c.fn_max for c in layout.contacts])
+    M, c_lo, c_hi = linear_rows(layout)
+    return (np.vstack([layout.normal_map, M]), np.concatenate([lo, c_lo]),
+            np.concatenate([hi, c_hi]))
+
+
+def admissibility(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = None
+                  ) -> Admissibility:
+    """The gate's check of local coordinates ``x`` (length ``>= layout.nx``).
+
+    ``cone_mu`` (per contact) replaces the contacts' own friction coefficients, e.g.
+    ``mu_required`` for every contact of a ``min_friction`` answer.
+    """
+    x = np.asarray(x, dtype=float)[: layout.nx]
+    L = length_scale(layout)
+    F0 = load_scale(layout, L)
+    v = _metric(layout) * x
+    atom_norms = np.sqrt(np.add.reduceat(v * v, layout.offsets)) if v.size else np.zeros(0)
+    F = max(F0, ROUNDOFF * float(np.max(atom_norms, initial=0.0)))
+    r = layout.G @ x + layout.w
+    fr, mr = float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:]))
+    cone = float(np.max(cone_distances(layout, x, cone_mu), initial=0.0))
+    M, lo, hi = _bound_rows(layout)
+    val = M @ x
+    n = layout.n
+    excess = np.maximum(np.maximum(lo - val, val - hi), 0.0)
+    excess = np.where(np.isnan(val), np.inf, excess)
+    bound_abs = float(np.max(excess, initial=0.0))
+    with np.errstate(invalid="ignore"):
+        size = np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0.0),
+                          np.where(np.isfinite(hi), np.abs(hi), 0.0))
+    row_scale = np.concatenate([np.full(n, F), F * _force_row_norms(layout)])
+    rel = excess / np.maximum(np.maximum(row_scale, size), 1e-300)
+    ratios = {"force": fr / F, "moment": mr / (L * F), "cone": cone / F,
+              "bounds": float(np.max(rel[:n], initial=0.0)),
+              "linear": float(np.max(rel[n:], initial=0.0))}
+    if not np.all(np.isfinite(x)):
+        ratios = {k: math.inf for k in ratios}
+    return Admissibility(float(np.linalg.norm(r)), cone, bound_abs, fr, mr, F, L, ratios)
+
+
+def _force_row_norms(layout: Layout) -> np.ndarray:
+    """``||C_j||`` of every linear constraint row (on the stacked world forces)."""
+    cons = layout.problem.constraints
+    if not cons:
+        return np.zeros(0)
+    return np.concatenate([np.linalg.norm(c.C, axis=1) for c in cons])
+
+
+# ----- polish ----------------------------------------------------------------------------
+def polish(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = None,
+           iterations: int = 4) -> np.ndarray:
+    """Remove a solver's residual errors from ``x`` while keeping its active set.
+
+    Each round projects every atom onto its cone, then makes the least change (in
+    ``(ft, fn, m/gamma)`` [N]) that restores equilibrium and holds the active constraints:
+    atoms at the apex stay zero, atoms on their cone's boundary move in its tangent space
+    (exact cones) or along their active facets (pyramids), bounds and linear rows at their
+    limit (or beyond it) are moved onto it; the other atoms move freely.  Returns the
+    first round's answer that passes :func:`admissibility`, else the last one; ``x`` itself
+    (unchanged) when that moves it by more than ``POLISH_REACH F``.
+    """
+    x0 = np.array(x[: layout.nx], dtype=float)
+    if not np.all(np.isfinite(x0)):
+        return x0
+    s = _metric(layout)
+    out = _polish(layout, x0, cone_mu, iterations, s)
+    reach = POLISH_REACH * load_scale(layout)
+    return out if float(np.linalg.norm(s * (out - x0))) <= reach else x0
+
+
+def _polish(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None, iterations: int,
+            s: np.ndarray) -> np.ndarray:
+    mus = atom_mus(layout, cone_mu)
+    F = load_scale(layout)
+    L = length_scale(layout)
+    M, lo, hi = _bound_rows(layout)
+    for _ in range(iterations):
+        v = s * x
+        act = ACTIVE_RTOL * max(F, ROUNDOFF * float(np.abs(v).max(initial=0.0)))
+        cols = []
+        for k, a in enumerate(layout.atoms):
+            o = layout.offsets[k]
+            sl = slice(o, o + a.size)
+            v[sl] = _project_atom(v[sl], mus[k], a.torsion, layout.cone)
+            basis = _atom_directions(v[sl], mus[k], a.torsion, layout.cone, act)
+            if basis.shape[1]:
+                B = np.zeros((layout.nx, basis.shape[1]))
+                B[sl] = basis
+                cols.append(B)
+        x = v / s
+        if not cols:
+            break
+        B = np.hstack(cols) / s[:, None]  # directions in x, unit in the metric
+        r = layout.G @ x + layout.w
+        val = M @ x
+        target = np.clip(val, lo, hi)
+        hold = (np.abs(val - lo) <= act) | (np.abs(val - hi) <= act) | (val != target)
+        rows = np.vstack([layout.G[:3], layout.G[3:] / L, M[hold]]) @ B
+        rhs = np.concatenate([-r[:3], -r[3:] / L, target[hold] - val[hold]])
+        z, *_ = np.linalg.lstsq(rows, rhs, rcond=None)
+        x = x + B @ z
+        if admissibility(layout, x, cone_mu).passed:
+            return x
+    return x
+
+
+def _atom_directions(v: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec,
+                     act: float) -> np.ndarray:
+    """Orthonormal directions (columns, metric coordinates) in which a projected atom
+    ``v`` may move without leaving its cone to first order."""
+    size = v.shape[0]
+    if float(np.linalg.norm(v)) <= act:
+        return np.zeros((size, 0))  # at the apex: held at zero
+    if mu <= 0.0:
+        e = np.zeros((size, 1))
+        e[2, 0] = 1.0
+        return e
+    if spec.type == "exact" and math.isfinite(mu):
+        t2 = v[0] ** 2 + v[1] ** 2 + (0.0 if torsion is None else (mu * v[3]) ** 2)
+        r = math.sqrt(t2)
+        slack = (mu * v[2] - r) / math.hypot(1.0, mu)
+        if slack > act:
+            return np.eye(size)
+        grad = np.zeros(size)  # of ||t|| - mu fn
+        grad[0], grad[1], grad[2] = v[0] / r, v[1] / r, -mu
+        if torsion is not None:
+            grad[3] = mu * mu * v[3] / r
+        active = grad[None, :]
+    else:
+        D = _metric_rows(mu, torsion, spec)
+        active = D[D @ v <= act]
+        if not len(active):
+            return np.eye(size)
+    _, sv, Vt = np.linalg.svd(active)
+    rank = int(np.sum(sv > 1e-9 * sv.max())) if sv.size else 0
+    return Vt[rank:].T
