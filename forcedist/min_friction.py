@@ -133,9 +133,13 @@ def _dual_level(g: np.ndarray, torsion: float | None, layout: Layout) -> float:
         s = math.hypot(g[0], g[1])
         room = math.sqrt(max(gn * gn - gm * gm, 0.0)) if gn >= gm else -1.0
     else:
+        # generators: inner (mu d_j, 1[, 0]) and (0, 0, 1, +-gamma); outer
+        # (mu d_j / cos(pi/k), 1[, +-gamma])
         s = max(float(np.max(-_edge_directions(spec.facets) @ g[:2])), 0.0)
-        c = math.cos(math.pi / spec.facets) if spec.approximation == "outer" else 1.0
-        room = c * (gn - gm) if gn >= gm else -1.0
+        if spec.approximation == "outer":
+            room = math.cos(math.pi / spec.facets) * (gn - gm) if gn >= gm else -1.0
+        else:
+            room = gn if gn >= gm else -1.0
     if room < 0.0:
         # no mu > 0; at mu = 0 the cone is {f_t = 0, m = 0, fn >= 0} (cones.cone_rows)
         return 0.0 if gn >= 0.0 else -math.inf
@@ -150,8 +154,9 @@ def _normal_needed(g: np.ndarray, torsion: float | None, layout: Layout, mu: flo
     if spec.type == "exact":
         return math.hypot(mu * math.hypot(g[0], g[1]), gm)
     s = max(float(np.max(-_edge_directions(spec.facets) @ g[:2])), 0.0)
-    c = math.cos(math.pi / spec.facets) if spec.approximation == "outer" else 1.0
-    return mu * s / c + gm
+    if spec.approximation == "outer":
+        return mu * s / math.cos(math.pi / spec.facets) + gm
+    return max(mu * s, gm)
 
 
 def _dual_vectors(layout: Layout, cert: Certificate) -> list[np.ndarray]:

@@ -16,6 +16,7 @@ from conftest import PROBLEMS, random_problem
 import forcedist as fd
 from forcedist.backends import get_backend
 from forcedist.certificate import find_certificate
+from forcedist.cones import ConeSpec
 from forcedist.layout import Layout
 
 
@@ -360,3 +361,17 @@ def test_agreement_with_independent_bisection_ci_sample():
 @pytest.mark.slow
 def test_agreement_with_independent_bisection_500():
     _agreement(range(500))
+
+
+def test_pyramids_bracket_the_exact_cone_answer():
+    # inner pyramids lie inside the exact cone, outer ones contain it
+    problem = fd.load_problem(PROBLEMS / "three_finger_grasp.toml")
+    exact = _min_friction(problem).mu_required
+    for facets in (4, 8):
+        inner = _min_friction(problem.replace(cone=ConeSpec("pyramid", facets, "inner")))
+        outer = _min_friction(problem.replace(cone=ConeSpec("pyramid", facets, "outer")))
+        assert inner.status == outer.status == "optimal"
+        assert outer.mu_required < exact < inner.mu_required
+        # the k-facet inner pyramid reaches cos(pi/k) of the cone in its worst direction
+        assert inner.mu_required <= exact / math.cos(math.pi / facets) * (1 + 1e-8)
+        assert outer.mu_required >= exact * math.cos(math.pi / facets) * (1 - 1e-8)
