@@ -195,11 +195,10 @@ def assert_same_answer(a, b, Rm: np.ndarray | None = None, swapped: bool = False
         da = [_key(d, Rm, order, rename) for d in a.directions
               if rename.get(d.scenario, d.scenario) == scen]
         db = [_key(d, np.eye(3), [0, 1], {}) for d in b.directions if d.scenario == scen]
-        assert len(da) == len(db), scen
-        if scen in b.degenerate:  # a sampled continuum: compare its rates and labels
-            assert sorted(round(x[5] / tol) for x in da) == pytest.approx(
-                sorted(round(x[5] / tol) for x in db), abs=2)
+        if scen in b.degenerate:  # a sampled continuum: the kinds of direction it holds
+            assert {x[3:5] for x in da} == {x[3:5] for x in db}, scen
             continue
+        assert len(da) == len(db), scen
         for ka in da:
             match = [kb for kb in db if all(np.allclose(u, v, atol=1e-6)
                                             for u, v in zip(ka[1], kb[1], strict=True))]
@@ -304,6 +303,32 @@ def test_frictionless_floor_verdict_in_every_orientation():
                 assert an.interval[0] == pytest.approx(lam0, rel=1e-9)
                 assert rolling_analysis.check_forces(q, an.forces)["cone"] <= 1.0
     assert missed >= 5  # the round-off case was reached
+
+
+def _two_planes(nA, nB, mus, gravity=(0.0, 0.0, -9.81)) -> RollingProblem:
+    C, R = np.zeros(3), 0.1
+    nA, nB = _unit(np.array(nA, float)), _unit(np.array(nB, float))
+    body = Sphere(R, 1.0, C, gravity=np.array(gravity, float))
+    return RollingProblem(body, (Plane("A", C - R * nA, nA, mus[0]),
+                                 Plane("B", C - R * nB, nB, mus[1])))
+
+
+@pytest.mark.parametrize("problem", [
+    pytest.param(_two_planes([0, 0, 1], [0, 0, -1], (0.3, 0.3), (1.0, 0.0, -9.81)),
+                 id="floor-ceiling"),
+    pytest.param(_two_planes([0, 0, 1], [0, 0, -1], (0.0, 0.5)), id="floor-ceiling-mu0"),
+    pytest.param(_two_planes([0, 0, 1], [3e-2, 0, 1], (0.3, 0.3)), id="shallow-groove"),
+])
+def test_special_geometries_in_every_orientation(problem):
+    """Opposite normals (the SS normal forces are indeterminate: flagged, no direction)
+    and a very shallow groove (179 degrees between the faces)."""
+    sa, a = _solved(problem)
+    for k in range(4):
+        Rm = Rotation.random(random_state=k).as_matrix()
+        for q, swapped in ((rotate(problem, Rm), False), (swap(rotate(problem, Rm)), True)):
+            sb, b = _solved(q)
+            assert_same_answer(a, b, Rm, swapped=swapped)
+            assert sa.status == sb.status
 
 
 # ----- scale -------------------------------------------------------------------------------

@@ -161,6 +161,7 @@ class _Geometry:
         self.n = space.normals
         self.mu = np.asarray(mus, dtype=float)
         self.t = [tangent_basis(nk) for nk in self.n]
+        self.gscale = gscale
         self.ftol = CONE_RTOL * float(space.M[0, 0]) * gscale
         self.ref = [0.0 if anchors is None else self._angle(k, anchors[k])
                     for k in range(len(self.n))]
@@ -225,7 +226,8 @@ def one_slip(geo: _Geometry, j: int, gscale: float) -> tuple[list[LimitDirection
 
     grid = 2 * np.pi * np.arange(16) / 16
     coeffs, _ = trig.fourier(pfun(grid), 2)
-    ref = float(np.linalg.norm(S) * (1 + mu) ** 2 * np.linalg.norm(c))
+    # the size of P's terms: c below the acceleration scale is round-off of c = 0
+    ref = float(np.linalg.norm(S) * (1 + mu) ** 2 * (np.linalg.norm(c) + geo.gscale))
     roots = trig.real_roots(coeffs, ref=ref)
     degenerate = roots is None
     if degenerate:  # 12 samples of the continuum, starting at the contact's anchor
@@ -290,8 +292,8 @@ def _ss_parts(geo: _Geometry, phi: np.ndarray, psi: np.ndarray) -> dict[str, np.
     P2 = np.einsum("...i,...i->...", _cross(nB, uB), sB_t)
     dnorm = float(np.linalg.norm(sp.D))
     mag = (np.abs(NA_t) + np.abs(NB_t)) * dnorm * (1 + geo.mu.max())
-    ref1 = np.abs(delta) * np.linalg.norm(sp.free(0)) + mag
-    ref2 = np.abs(delta) * np.linalg.norm(sp.free(1)) + mag
+    ref1 = np.abs(delta) * (np.linalg.norm(sp.free(0)) + geo.gscale) + mag
+    ref2 = np.abs(delta) * (np.linalg.norm(sp.free(1)) + geo.gscale) + mag
     return {"P1": P1, "P2": P2, "ref1": ref1, "ref2": ref2, "delta": delta, "NA": NA_t,
             "NB": NB_t, "uA": uA, "uB": uB,
             "vA": vA, "vB": vB, "sA": sA_t, "sB": sB_t}
@@ -394,7 +396,7 @@ def _converged(geo: _Geometry, scales: tuple[float, float], seeds: np.ndarray) -
         return np.zeros((0, 2))
     x, res = _newton_batch(geo, scales, seeds)
     ok = np.all(np.abs(res) <= 1e-9, axis=1)
-    return dedup_pairs(np.mod(x[ok], 2 * np.pi))
+    return dedup_pairs(x[ok])
 
 
 def ss_roots_grid(geo: _Geometry, n: int = 181) -> np.ndarray:
@@ -420,8 +422,15 @@ def ss_roots_grid(geo: _Geometry, n: int = 181) -> np.ndarray:
 
 def dedup_pairs(x: np.ndarray, tol: float = 1e-6) -> np.ndarray:
     """Distinct angle pairs (mod 2 pi), shape ``(r, 2)``, sorted."""
+    if len(x) == 0:
+        return np.zeros((0, 2))
+    x = np.mod(np.asarray(x, dtype=float), 2 * np.pi)
+    _, first = np.unique(np.round(x / tol), axis=0, return_index=True)
+    x = x[np.sort(first)]
+    if len(x) > 10 * MAX_ISOLATED:  # a continuum: near-duplicates no longer matter
+        return x[np.lexsort((x[:, 1], x[:, 0]))]
     keep = np.zeros((0, 2))
-    for p in x[np.lexsort((x[:, 1], x[:, 0]))] if len(x) else []:
+    for p in x[np.lexsort((x[:, 1], x[:, 0]))]:
         gap = np.abs(np.angle(np.exp(1j * (p[None, :] - keep)))).max(axis=1)
         if not (gap <= tol).any():
             keep = np.vstack([keep, p])
@@ -503,6 +512,43 @@ def ss_roots_separable(geo: _Geometry) -> tuple[np.ndarray, bool]:
     return np.array(out).reshape(-1, 2), degenerate
 
 
+MAX_ISOLATED = 20
+"""At most 20 isolated SS roots exist (the Bernstein bound, module docstring): more
+distinct roots mean a continuum (a curve of limit directions) [-]."""
+
+
+def ss_roots_continuum(geo: _Geometry, count: int = 12) -> np.ndarray:
+    """Sample a curve of SS roots at ``count`` angles of a contact, from its anchor.
+
+    For each sampled angle of contact ``A`` (then, if the curve crosses none of them, of
+    ``B``) every root of ``P1`` and of ``P2`` in the other angle (:func:`.trig.real_roots`)
+    is kept where both functions vanish (``<= 1e-7`` of their largest values).
+    """
+    grid = 2 * np.pi * np.arange(16) / 16
+    coarse = _ss_parts(geo, grid[:, None], grid[None, :])
+    s1 = float(np.abs(coarse["P1"]).max()) or 1.0
+    s2 = float(np.abs(coarse["P2"]).max()) or 1.0
+    a = 2 * np.pi * np.arange(count) / count
+    for which in (0, 1):
+        out: list[tuple[float, float]] = []
+        for x in geo.ref[which] + a:
+            fixed = np.full(16, x)
+            p = _ss_parts(geo, fixed, grid) if which == 0 else _ss_parts(geo, grid, fixed)
+            cands: list[float] = []
+            for key in ("P1", "P2"):
+                coeffs, _ = trig.fourier(p[key], 2)
+                roots = trig.real_roots(coeffs, tol=1e-8)
+                cands += [] if roots is None else list(roots)
+            for y in cands:
+                pair = (x, y) if which == 0 else (y, x)
+                q = _ss_parts(geo, np.array(pair[0]), np.array(pair[1]))
+                if abs(float(q["P1"])) <= 1e-7 * s1 and abs(float(q["P2"])) <= 1e-7 * s2:
+                    out.append(pair)
+        if out:
+            return dedup_pairs(np.mod(np.array(out), 2 * np.pi))
+    return np.zeros((0, 2))
+
+
 def ss_roots(geo: _Geometry) -> tuple[np.ndarray, bool]:
     """Every root of ``P1 = P2 = 0`` on the torus, shape ``(r, 2)``, and the degenerate flag.
 
@@ -510,18 +556,28 @@ def ss_roots(geo: _Geometry) -> tuple[np.ndarray, bool]:
     tangential ones included) and the dense-grid route (robust where roots cluster and the
     resultant's roots are ill-conditioned).  A frictionless contact:
     :func:`ss_roots_separable` (exact) instead of the resultant.  Degenerate (identically
-    vanishing resultant): :func:`ss_roots_sampled`.
+    vanishing resultant): :func:`ss_roots_sampled`.  Normal forces indeterminate for every
+    pair of slip directions (``det K = 0`` identically: opposite normals): no direction,
+    flagged degenerate.  More than ``MAX_ISOLATED`` distinct
+    roots (a curve that round-off keeps the resultant from vanishing on):
+    :func:`ss_roots_continuum`.
     """
+    g = 2 * np.pi * np.arange(16) / 16
+    delta = _ss_parts(geo, g[:, None], g[None, :])["delta"]
+    if np.abs(delta).max() <= 1e-12 * (np.linalg.norm(geo.space.D) * (1 + geo.mu.max())) ** 2:
+        return np.zeros((0, 2)), True  # normal forces indeterminate everywhere (n_B = -n_A)
     if (geo.mu == 0.0).any():
         roots, degenerate = ss_roots_separable(geo)
         if degenerate:
             return dedup_pairs(np.mod(roots, 2 * np.pi)), True
-        return dedup_pairs(np.vstack([np.mod(roots, 2 * np.pi), ss_roots_grid(geo)])), False
-    info: dict = {}
-    roots, degenerate = ss_roots_resultant(geo, info)
-    if degenerate:
-        return ss_roots_sampled(geo), True
-    return dedup_pairs(np.vstack([roots, ss_roots_grid(geo)])), False
+    else:
+        roots, degenerate = ss_roots_resultant(geo, {})
+        if degenerate:
+            return ss_roots_sampled(geo), True
+    grid = ss_roots_grid(geo)
+    if len(grid) > MAX_ISOLATED or len(roots) > MAX_ISOLATED:  # a curve of roots
+        return ss_roots_continuum(geo), True
+    return dedup_pairs(np.vstack([np.mod(roots, 2 * np.pi), grid])), False
 
 
 def two_slip(geo: _Geometry, gscale: float) -> tuple[list[LimitDirection], bool]:
