@@ -268,7 +268,9 @@ def test_infeasible_carries_a_rigid_certificate_that_verifies_independently():
     assert sol.status == "infeasible" and sol.extra["held"] is False
     assert sol.certificate is not None and sol.certificate.verified
     assert certificate_holds(p, sol.certificate)
-    assert sol.extra["verification"]["certificate_verified"] is True
+    evidence = sol.extra["verification"]
+    assert evidence["certificate_verified"] is True
+    assert evidence["excludes_normal_force_sum_below"] >= 100 * scales(p)[0]
     # the same certificate does not prove anything for a load it does not exceed
     assert not certificate_holds(load("fixture_321"), sol.certificate)
 
@@ -355,9 +357,11 @@ def test_solver_with_power_cones_runs_the_check():
     assert check["agreed"] and check["max_relative_difference"] <= AGREE_TOL
 
 
-def test_cli_solver_on_a_fixture_without_check_exits_2(capsys):
+@pytest.mark.parametrize("extra", [["--solver", "clarabel"],
+                                   ["--solver", "cvxpy:HIGHS", "--set", "check=true"]])
+def test_cli_solver_that_does_not_apply_to_a_fixture_exits_2(capsys, extra):
     path = str(PROBLEMS / "fixture_321.toml")
-    assert main(["solve", path, "--solver", "clarabel", "--json"]) == 2
+    assert main(["solve", path, "--json", *extra]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
     err = captured.err.strip()
