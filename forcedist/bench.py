@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError, UnknownNameError
+
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
@@ -122,16 +124,23 @@ def register_case(name: str) -> Callable[[Callable[[int], list[BenchRow]]],
 
 
 def run_bench(repeat: int = 200, as_json: bool = False, only: list[str] | None = None) -> int:
-    """Run the registered cases and print a table (or JSON lines); returns an exit code."""
+    """Run the registered cases and print a table (or JSON lines); returns an exit code.
+
+    Raises
+    ------
+    InputError
+        ``repeat`` is not an integer of at least 1 (field ``repeat``), or ``only`` names
+        an unknown case (:class:`~forcedist.errors.UnknownNameError`, field ``--only``).
+    """
     import importlib
 
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise InputError("repeat", "must be an integer of at least 1", repeat)
     for mod in CASE_MODULES:
         importlib.import_module(mod)
     names = [n for n in CASES if only is None or n in only]
     unknown = sorted(set(only or ()) - set(CASES))
     if unknown:
-        from .errors import UnknownNameError
-
         raise UnknownNameError("--only", f"unknown bench case(s) {unknown}", unknown, list(CASES))
     rows: list[BenchRow] = []
     for name in names:

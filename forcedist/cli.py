@@ -1,23 +1,43 @@
-"""The ``forcedist`` command (DESIGN §10).
+"""The ``forcedist`` command (DESIGN §10; docs/design.md §Command line: exit codes and outputs).
 
-Exit codes: 0 the problem was solved (whatever its status, ``infeasible`` included);
-2 bad input (one line on stderr naming the file, the field and what is wrong; nothing
-written); 1 an internal or solver failure.
+Exit codes follow the final :attr:`~forcedist.solution.Solution.status`:
+
+- 0: ``optimal``, ``infeasible``, ``unbounded`` or ``not_attained`` (a verified answer);
+- 1: ``inaccurate`` or ``solver_error`` (no verified answer; the result is still printed,
+  and one line on stderr says why);
+- 2: bad input: a malformed problem file, an option that does not apply, a solver that
+  cannot take the program, or an output that cannot be written.  One line on stderr
+  names the file and the field (``output: ...`` for an output path, never blaming the
+  problem file); nothing is written.
+
+Outputs (``report -o``, ``solve --report``) are checked before solving (ending, folder,
+not the problem file itself) and written atomically through :mod:`forcedist.output`.
+While a problem is loaded and solved, file descriptor 1 points at stderr, so that banners
+printed by solver libraries (also from C) never mix with the result: ``--json`` prints
+exactly one JSON object on stdout.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import json
 import math
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
 from .errors import ForcedistError, InputError, SolverNotAvailableError, UnsupportedProblemError
+from .output import REPORT_SUFFIXES, check_target
+
+EXIT_CODES = {"optimal": 0, "infeasible": 0, "unbounded": 0, "not_attained": 0,
+              "inaccurate": 1, "solver_error": 1}
+"""Final status -> exit code (any other status: 1).  Bad input is 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -129,10 +149,64 @@ def _short(value: Any, limit: int = 160) -> str:
     return f"({size}; see --json)"
 
 
+def exit_code(status: str) -> int:
+    """The exit code of a final status (:data:`EXIT_CODES`)."""
+    return EXIT_CODES.get(status, 1)
+
+
 def _load(path: str) -> Any:
     from .io import load_problem
 
     return load_problem(path)
+
+
+def _flush_stdout() -> None:
+    """Flush Python's stdout and the C stdio buffers (what solver libraries print with
+    ``printf`` is buffered in C when stdout is a file or a pipe)."""
+    if sys.stdout is not None:  # None when the process was started with stdout closed
+        with contextlib.suppress(ValueError, OSError):
+            sys.stdout.flush()
+    with contextlib.suppress(OSError, AttributeError, TypeError):
+        ctypes.CDLL(None).fflush(None)
+
+
+def _point_stdout_at_stderr() -> int | None:
+    """dup2(2, 1), returning a copy of the old descriptor 1; None if either is closed."""
+    try:
+        saved = os.dup(1)
+    except OSError:
+        return None
+    try:
+        os.dup2(2, 1)
+    except OSError:
+        os.close(saved)
+        return None
+    return saved
+
+
+@contextlib.contextmanager
+def solver_output_to_stderr() -> Iterator[None]:
+    """Point file descriptor 1 (and ``sys.stdout``) at stderr for the duration.
+
+    Banners and logs that solvers print, from Python or from C, go to stderr; the caller
+    prints its result after the block, on the real stdout.
+    """
+    _flush_stdout()
+    saved = _point_stdout_at_stderr()
+    if saved is None:
+        yield
+        return
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        _flush_stdout()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _check_output(out: str, problem_file: str) -> None:
+    check_target(out, REPORT_SUFFIXES, inputs=[problem_file])
 
 
 def _write_report(sol: Any, problem: Any, out: str) -> None:
@@ -141,43 +215,47 @@ def _write_report(sol: Any, problem: Any, out: str) -> None:
     write_report(problem, sol, Path(out))
 
 
+def _finish(file: str, sol: Any) -> int:
+    """The exit code of ``sol``; for 1, one stderr line says why (the result itself is
+    already on stdout)."""
+    code = exit_code(sol.status)
+    if code:
+        _flush_stdout()
+        _error_line(f"{file}: status {sol.status}: {sol.message or 'no verified answer'}")
+    return code
+
+
 def _cmd_solve(args: argparse.Namespace) -> int:
     from .solve import solve
 
-    problem = _load(args.file)
     if args.report:
-        _check_output_path(args.report)
+        _check_output(args.report, args.file)
     opts = _options(args.set)
-    sol = solve(problem, objective=args.objective, cone=args.cone, solver=args.solver, **opts)
-    if args.report and sol.status != "solver_error":
-        _write_report(sol, problem, args.report)
+    with solver_output_to_stderr():
+        problem = _load(args.file)
+        sol = solve(problem, objective=args.objective, cone=args.cone, solver=args.solver,
+                    **opts)
+        if args.report and sol.status != "solver_error":
+            _write_report(sol, problem, args.report)
     if args.json:
         print(json.dumps(sol.to_dict()))
     else:
         print(format_solution(sol))
-    return 1 if sol.status == "solver_error" else 0
-
-
-def _check_output_path(out: str) -> None:
-    path = Path(out)
-    if path.suffix.lower() not in (".html", ".png", ".svg"):
-        raise InputError("output", "must end in .html, .png or .svg", out)
-    if not path.parent.exists():
-        raise InputError("output", f"folder {str(path.parent)!r} does not exist", out)
+    return _finish(args.file, sol)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from .solve import solve
 
-    problem = _load(args.file)
-    _check_output_path(args.output)
-    sol = solve(problem, objective=args.objective, cone=args.cone, solver=args.solver)
-    if sol.status == "solver_error":
-        sys.stderr.write(f"forcedist: {args.file}: solver failed: {sol.message}\n")
-        return 1
-    _write_report(sol, problem, args.output)
-    print(f"wrote {args.output}")
-    return 0
+    _check_output(args.output, args.file)
+    with solver_output_to_stderr():
+        problem = _load(args.file)
+        sol = solve(problem, objective=args.objective, cone=args.cone, solver=args.solver)
+        if sol.status != "solver_error":
+            _write_report(sol, problem, args.output)
+    if sol.status != "solver_error":
+        print(f"wrote {args.output}")
+    return _finish(args.file, sol)
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -206,6 +284,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
+    if args.repeat < 1:
+        raise InputError("--repeat", "must be at least 1", args.repeat)
     only = args.only.split(",") if args.only else None
     return run_bench(repeat=args.repeat, as_json=args.json, only=only)
 
@@ -218,16 +298,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return handler(args)
     except (InputError, SolverNotAvailableError, UnsupportedProblemError) as err:
-        where = "" if isinstance(err, InputError) and hasattr(err, "path") else (
-            f"{args.file}: " if hasattr(args, "file") else "")
-        sys.stderr.write(f"forcedist: {where}{err}\n".replace("\n", " ").rstrip() + "\n")
+        _error_line(_describe(err, args))
         return 2
     except ForcedistError as err:
-        sys.stderr.write(f"forcedist: {err}\n")
+        _error_line(str(err))
         return 1
     except BrokenPipeError:  # e.g. `forcedist solve ... | head`
         sys.stderr.close()
         return 0
+
+
+FLAGS = {"solver": "--solver", "cone": "--cone", "objective": "--objective"}
+"""Library field -> the command-line flag that set it (named when the flag was given)."""
+
+
+def _describe(err: ForcedistError, args: argparse.Namespace) -> str:
+    """The text of a bad-input line: the problem file (unless the error names its own
+    file, e.g. an output path), then the flag or field, then what is wrong."""
+    if isinstance(err, InputError) and hasattr(err, "path"):
+        return str(err)
+    where = f"{args.file}: " if hasattr(args, "file") else ""
+    text = str(err)
+    field = getattr(err, "field", None)
+    if field in FLAGS and getattr(args, field, None) is not None:
+        text = FLAGS[field] + text[len(field):]
+    elif (isinstance(err, (UnsupportedProblemError, SolverNotAvailableError))
+          and getattr(args, "solver", None) is not None):
+        text = f"--solver: {text}"
+    return where + text
+
+
+def _error_line(text: str) -> None:
+    sys.stderr.write("forcedist: " + " ".join(text.split()) + "\n")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@
   (the figure says which).  The geometry drawn is kept on the figure as
   ``fig.forcedist_graph`` (a :class:`ForceSpaceGraph`) so that it can be checked.
 - :func:`write_report` writes a self-contained HTML report (images inline as base64
-  PNG), or the graph alone as PNG/SVG, atomically (temporary file + rename).
+  PNG), or the graph alone as PNG/SVG, atomically (:mod:`forcedist.output`).
 
 Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas: no display,
 no pyplot state.
@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import io
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +41,7 @@ from .forcespace import (
     feasible_volume,
     force_space,
 )
+from .output import REPORT_SUFFIXES, atomic_write, check_target
 
 LEVEL_STYLES = ("--", "-.", (0, (6, 1.5, 1, 1.5, 1, 1.5)), (0, (2, 1)))
 """Line styles of the opening levels, in the order given."""
@@ -416,24 +415,6 @@ def figure_bytes(fig: Figure, fmt: str = "png", dpi: int = 100) -> bytes:
     return buf.getvalue()
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder + rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    done = False
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-        done = True
-    finally:
-        if not done and os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def main_figure(problem: Any, solution: Any) -> Figure:
     """The one figure for a ``.png``/``.svg`` report of any kind."""
     from .report_html import family_figures, summary_figure
@@ -467,14 +448,16 @@ def write_report(problem: Any, solution: Any, path: Path | str) -> Path:
     Returns
     -------
     pathlib.Path
-        The path written (atomically: nothing half-written remains on error).
+        The path written (atomically, :func:`forcedist.output.atomic_write`: nothing
+        half-written remains on error).
+
+    Raises
+    ------
+    forcedist.output.OutputError
+        The path has another ending, or cannot be written (before anything is drawn).
     """
-    path = Path(path)
+    path = check_target(path, REPORT_SUFFIXES)
     suffix = path.suffix.lower()
-    if suffix not in (".html", ".png", ".svg"):
-        raise InputError("output", "must end in .html, .png or .svg", str(path))
-    if not path.parent.exists():
-        raise InputError("output", f"folder {str(path.parent)!r} does not exist", str(path))
     if suffix == ".html":
         from .report_html import report_html
 

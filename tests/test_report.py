@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import base64
+import errno
 import math
+import os
 import re
 import subprocess
 import sys
@@ -116,10 +118,10 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch):
     target.write_bytes(b"old")
 
     def broken(*args, **kwargs):
-        raise OSError("disk full")
+        raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(report.os, "replace", broken)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(os, "replace", broken)
+    with pytest.raises(fd.InputError, match="No space left"):
         write_report(problem, sol, target)
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["keep.png"]
