@@ -4,6 +4,7 @@ infeasible, and agreement with an independent bisection written here with cvxpy.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -125,14 +126,27 @@ def test_load_no_normal_force_can_balance_is_infeasible_with_a_half_space_certif
 
 
 # ----- scale invariance ----------------------------------------------------------------
-@pytest.mark.parametrize("load, length", [(1e-3, 1.0), (1e6, 1.0), (1.0, 1e-3), (1.0, 1e3),
-                                          (1e6, 1e3), (1e-3, 1e-3)])
-def test_mu_required_is_scale_invariant(load, length):
-    problem = fd.load_problem(PROBLEMS / "humanoid_double_support.toml")
-    base = _min_friction(problem).mu_required
+SCALES = [(1e-3, 1e-3), (1e-3, 1e3), (1e6, 1e-3), (1e6, 1e3)]
+"""The corners of the sweep: loads 1e-3 .. 1e6, lengths 1e-3 .. 1e3."""
+
+
+@functools.cache
+def _scale_case(name: str) -> tuple[fd.DistributionProblem, fd.Solution]:
+    problem = _squeeze(tilt=-0.2) if name == "squeeze" else fd.load_problem(
+        PROBLEMS / f"{name}.toml")
+    return problem, _min_friction(problem)
+
+
+@pytest.mark.parametrize("name", ["humanoid_double_support", "three_finger_grasp", "squeeze"])
+@pytest.mark.parametrize("load, length", SCALES)
+def test_mu_required_and_forces_are_scale_invariant(name, load, length):
+    problem, base = _scale_case(name)
     sol = _min_friction(_scaled(problem, load, length))
-    assert sol.status == "optimal"
-    assert sol.mu_required == pytest.approx(base, rel=1e-8)
+    assert sol.status == base.status
+    assert sol.mu_required == pytest.approx(base.mu_required, rel=1e-8)
+    if base.status == "optimal":  # the least-norm answer scales with the load
+        F = _mass_scale(problem)
+        assert np.abs(sol.forces / load - base.forces).max() <= 1e-7 * F
 
 
 def _scaled(problem: fd.DistributionProblem, load: float, length: float):
