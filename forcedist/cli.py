@@ -259,7 +259,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    problem = _load(args.file)
+    with solver_output_to_stderr():  # model loaders (URDF) may print too
+        problem = _load(args.file)
     print(f"{args.file}: valid {problem.kind} problem")
     if getattr(problem, "name", ""):
         print(f"name: {problem.name}")

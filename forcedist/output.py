@@ -39,6 +39,7 @@ TEMP_SUFFIX = ".forcedist-tmp"
 
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
+_NONBLOCK = getattr(os, "O_NONBLOCK", 0)
 
 
 class OutputError(InputError):
@@ -202,7 +203,7 @@ def _lock(fd: int) -> bool:
 def _remove_stale(path: Path, tmp: Path) -> None:
     """Remove ``tmp`` unless a live writer holds its lock (then refuse)."""
     try:
-        fd = os.open(tmp, os.O_RDONLY | _NOFOLLOW | _CLOEXEC)
+        fd = os.open(tmp, os.O_RDONLY | _NOFOLLOW | _CLOEXEC | _NONBLOCK)  # a FIFO: no wait
     except FileNotFoundError:
         return
     except OSError:  # e.g. a symlink or an unreadable file in the way: remove the name

@@ -275,6 +275,17 @@ def test_a_stale_temporary_file_is_removed_by_the_next_write(tmp_path):
     assert listing(tmp_path) == ["a.html"]
 
 
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs here")
+def test_a_fifo_or_symlink_in_the_temporary_name_is_removed_without_blocking(tmp_path):
+    target = tmp_path / "a.html"
+    os.mkfifo(output.temp_path(target))
+    output.atomic_write(target, b"one")
+    os.symlink(tmp_path / "elsewhere", output.temp_path(target))
+    output.atomic_write(target, b"two")
+    assert target.read_bytes() == b"two"
+    assert listing(tmp_path) == ["a.html"]
+
+
 def test_a_temporary_file_of_a_killed_process_is_cleaned_up(tmp_path):
     """A writer killed between writing and renaming leaves its temporary file; the next
     write removes it (and the check before a run, too)."""
