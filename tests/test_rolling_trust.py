@@ -301,7 +301,7 @@ def test_frictionless_floor_verdict_in_every_orientation():
                 missed += intersect(an.coulomb.cones) is None
                 assert an.verdict == "realizable" and an.coulomb.degenerate
                 assert an.interval[0] == pytest.approx(lam0, rel=1e-9)
-                assert rolling_analysis.check_forces(q, an.forces)["cone"] <= 1.0
+                assert rolling_analysis.check_forces(q, an.forces).passed
     assert missed >= 5  # the round-off case was reached
 
 
@@ -397,7 +397,7 @@ def test_every_empty_interval_is_infeasible_with_evidence_that_verifies(seed):
     assert verify_solution(p, sol)
     if sol.status == "optimal":
         check = sol.info["check"]
-        assert max(check.values()) <= 1.0
+        assert check.passed and check.ratios["cone"] <= 1e-8
         return
     ev = sol.info["evidence"]
     assert ev.verified and sol.extra["evidence"]["verified"]
@@ -466,3 +466,24 @@ def test_one_surface_empty_interval_has_evidence():
     assert c["normal_force"] == pytest.approx(fn, rel=1e-12)
     assert c["tangential_force"] == pytest.approx(ft, rel=1e-12)
     assert c["violation"] == pytest.approx(ft - 0.1 * fn, rel=1e-12)
+
+
+def test_rolling_forces_that_fail_the_gate_are_inaccurate(monkeypatch):
+    """Forces pushed off a cone: the gate (not the analysis) refuses them."""
+    p = load_problem(PROBLEMS / "rolling_vgroove_level.toml")
+    good = solve_rolling(p)
+    assert good.status == "optimal" and good.violation is None
+    assert good.info["check"].ratios["cone"] == 0.0
+    real = rolling_analysis.check_forces
+    n0, mu = p.normals[0], p.mus[0]
+    t = _unit(np.cross(n0, [1.0, 0.0, 0.0]))
+
+    def off_cone(problem, forces, space=None):
+        bad = forces.copy()
+        bad[0] = bad[0] + 3 * mu * float(forces[0] @ n0) * t  # ||f_t|| >= 2 mu fn
+        return real(problem, bad, space)
+
+    monkeypatch.setattr(rolling_analysis, "check_forces", off_cone)
+    sol = solve_rolling(p)
+    assert sol.status == "inaccurate" and "cone" in sol.violation.failed
+    assert sol.extra["verdict"] == "realizable"

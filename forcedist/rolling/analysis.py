@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..solution import Solution, contact_metrics
+from ..verify import GATE_RTOL, Admissibility
 from ..wrench import grasp_map
 from .contact_space import ContactSpace, contact_space
 from .coulomb import (
@@ -39,6 +40,7 @@ from .coulomb import (
     CoulombInterval,
     EmptyIntervalEvidence,
     RollingForces,
+    cone_distance,
     intersect,
     representative_squeeze,
     rolling_forces,
@@ -51,8 +53,8 @@ from .model import RollingProblem
 
 VERDICTS = ("realizable", "ambiguous", "not_realizable")
 
-CHECK_RTOL = 1e-8
-"""Residual tolerance of the checks relative to their scale (``F``, ``F R``, ``a``) [-]."""
+CHECK_RTOL = GATE_RTOL
+"""Threshold of every check relative to its scale (``F``, ``F R``, ``a``) [-]: the gate's."""
 
 
 @dataclass(frozen=True)
@@ -237,21 +239,25 @@ def rolling_residual(problem: RollingProblem, space: ContactSpace,
 
 
 def check_forces(problem: RollingProblem, forces: np.ndarray,
-                 space: ContactSpace | None = None) -> dict[str, float]:
-    """Violation amounts of rolling forces, each divided by its tolerance (``<= 1`` passes).
+                 space: ContactSpace | None = None) -> Admissibility:
+    """The verification gate on rolling forces (no trust in the analysis that made them).
 
-    Keys ``cone`` (largest cone violation / ``1e-8 F``), ``force`` (Newton–Euler force
-    residual / ``1e-8 F``), ``moment`` (/ ``1e-8 F R``), ``slip`` (contact-point
-    acceleration / ``1e-8 a``).
+    Amounts: Newton–Euler force [N] and moment [N·m] residuals (core grasp map about
+    ``G``), the largest Euclidean distance of a force to its cone [N] (the gate's
+    measure), and the largest contact-point acceleration [m/s²] (zero when rolling).
+    ``ratios`` divide them by ``F``, ``F R``, ``F`` and ``a``; the check passes
+    (``passed``) when each is ``<= 1e-8``.
     """
     sc = scales(problem)
     sp = problem_space(problem) if space is None else space
     fr, mr, slip = rolling_residual(problem, sp, forces)
-    cone = max(violation(forces[k], problem.normals[k], float(problem.mus[k]))
+    cone = max(cone_distance(forces[k], problem.normals[k], float(problem.mus[k]))
                for k in range(problem.n))
-    tol = CHECK_RTOL
-    return {"cone": max(cone, 0.0) / (CONE_RTOL * sc.force), "force": fr / (tol * sc.force),
-            "moment": mr / (tol * sc.force * sc.length), "slip": slip / (tol * sc.accel)}
+    ratios = {"force": fr / sc.force, "moment": mr / (sc.force * sc.length),
+              "cone": cone / sc.force, "slip": slip / sc.accel}
+    return Admissibility(residual=math.hypot(fr, mr), cone_violation=cone,
+                         bound_violation=0.0, force_residual=fr, moment_residual=mr,
+                         load_scale=sc.force, length_scale=sc.length, ratios=ratios)
 
 
 def verify_evidence(problem: RollingProblem, ev: EmptyIntervalEvidence) -> tuple[bool, str]:
@@ -344,8 +350,9 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
           reported ones pass :func:`check_forces`;
         - ``infeasible``: the interval is empty and its evidence (``extra["evidence"]``,
           :class:`~.coulomb.EmptyIntervalEvidence`) passes :func:`verify_evidence`;
-        - ``inaccurate``: a check failed (``violation`` amounts in ``info["check"]``;
-          ``message`` starts with ``undecided`` for an unverified empty interval).
+        - ``inaccurate``: a check failed (the amounts in ``violation``, an
+          :class:`~forcedist.verify.Admissibility`; ``message`` starts with ``undecided``
+          for an unverified empty interval).
 
         The verdict is the answer in every case.  ``forces`` are the RR forces at the
         representative squeeze (NaN when empty; see
@@ -371,7 +378,7 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
     empty = an.interval is None
     sc = an.scales
     status, message, evidence = "optimal", "", None
-    check: dict[str, float] = {}
+    check: Admissibility | None = None
     if empty:
         ev = an.coulomb.evidence
         ok, why = verify_evidence(problem, ev)
@@ -383,10 +390,9 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
                    f"({why})")
     else:
         check = check_forces(problem, an.forces, an.space)
-        if max(check.values()) > 1.0:
+        if not check.passed:
             status = "inaccurate"
-            message = ("rolling forces fail the check (amount / tolerance): "
-                       + ", ".join(f"{k} {v:.3g}" for k, v in check.items()))
+            message = "rolling forces fail the check: " + check.describe()
     if an.degenerate:
         message = "; ".join(m for m in (message, f"degenerate scenarios {an.degenerate}: "
                                         "a continuum of limit directions; sampled") if m)
@@ -397,6 +403,7 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
         margins=nan.copy(), utilization=nan.copy(),
         reference_point=problem.body.mass_centre.copy(), solver="closed-form",
         solve_time_s=elapsed, cone="exact (Coulomb)", message=message,
+        violation=check if status == "inaccurate" else None,
         info={"analysis": an, "check": check, "evidence": evidence},
     )
     if not empty:
@@ -429,7 +436,7 @@ def verify_solution(problem: RollingProblem, sol: Solution) -> bool:
     evidence passes :func:`verify_evidence`; other statuses claim nothing (``True``).
     """
     if sol.status == "optimal":
-        return max(check_forces(problem, sol.forces).values()) <= 1.0
+        return check_forces(problem, sol.forces).passed
     if sol.status == "infeasible":
         ev = sol.info.get("evidence")
         return ev is not None and verify_evidence(problem, ev)[0]

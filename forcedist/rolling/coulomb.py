@@ -38,11 +38,12 @@ from typing import Any
 
 import numpy as np
 
+from ..verify import GATE_RTOL
 from .contact_space import ContactSpace
 
-CONE_RTOL = 1e-8
+CONE_RTOL = GATE_RTOL
 """Cone tolerance relative to the force scale ``F = m (|g| + |omega|² R)`` [-]: the
-verification gate's (a cone violation <= 1e-8 of the load scale is accepted)."""
+verification gate's threshold (1e-8)."""
 
 MEMBER_RTOL = 1e-12
 """Round-off tolerance of the exact membership test, relative to the size of the terms
@@ -96,6 +97,22 @@ def violation(f: np.ndarray, n: np.ndarray, mu: float) -> float:
     """Cone violation ``max(-fn, ||f_t|| - mu fn)`` [N] (``<= 0`` inside the cone)."""
     fn = float(f @ n)
     return max(-fn, float(np.linalg.norm(f - fn * n)) - mu * fn)
+
+
+def cone_distance(f: np.ndarray, n: np.ndarray, mu: float) -> float:
+    """Euclidean distance of ``f`` to its friction cone [N] (the gate's cone measure).
+
+    ``0`` inside; ``||f||`` in the polar cone (``mu ||f_t|| <= -fn``); else
+    ``(||f_t|| - mu fn) / sqrt(1 + mu²)``.  ``distance <= max(v, 0)`` when ``fn >= 0`` and
+    ``distance <= sqrt(2) max(v, 0)`` always (``v`` = :func:`violation`).
+    """
+    fn = float(f @ n)
+    ft = float(np.linalg.norm(f - fn * n))
+    if ft <= mu * fn:
+        return 0.0
+    if mu * ft <= -fn:
+        return math.hypot(ft, fn)
+    return (ft - mu * fn) / math.sqrt(1.0 + mu * mu)
 
 
 def in_cone(f: np.ndarray, n: np.ndarray, mu: float, tol: float | None = None) -> bool:
