@@ -191,7 +191,8 @@ def compare_reference(case: strat.Case, geo: ref.Geometry, sol, rec: Record) -> 
         if lib != "optimal":
             rec.wrong = f"{lib}, reference optimal"
             return
-        mine = ref.peak_value(sol)
+        mine = float(sol.info.get("peak", ref.peak_value(sol)))  # t* (the answer's own peak
+        # may exceed it by the least-norm stage's slack, 1e-7 relative)
         if forces is None:
             rec.message += " [reference least-norm stage failed]"
         if abs(mine - peak) > TAU * F:
@@ -587,3 +588,31 @@ def test_regression_min_friction_check_uses_mu_required():
     geo = ref.Geometry.of(prob)
     assert ref.check_distribution(geo, sol, mu_common=sol.mu_required).ok()
     assert max(adm.residual, adm.cone_violation, adm.bound_violation) <= 1e-8 * geo.F
+
+
+# ----- the reference itself ---------------------------------------------------------------
+def test_reference_known_answers():
+    """The independent formulation reproduces the shipped problems' analytic answers."""
+    hexa = fd.load_problem(strat.PROBLEMS / "hexapod_tripod_slope.toml")
+    R = ref.Reference(ref.Geometry.of(hexa))
+    st_, _, mu_hi, forces = R.min_friction()
+    assert st_ == "optimal"
+    assert mu_hi == pytest.approx(math.tan(math.radians(10)), rel=1e-9)
+    np.testing.assert_allclose(forces, np.tile([0, 0, 12 * 9.81 / 3], (3, 1)), atol=1e-6)
+    st_, level, _ = ref.Reference(ref.Geometry.of(hexa)).max_margin()
+    assert st_ == "optimal"
+    assert level == pytest.approx(math.atan(0.5) - math.radians(10), abs=1e-9)
+    box = fd.load_problem(strat.PROBLEMS / "box_on_wedge.toml")
+    st_, _, mu_hi, forces = ref.Reference(ref.Geometry.of(box)).min_friction()
+    assert st_ == "optimal" and mu_hi <= 1e-9
+    np.testing.assert_allclose(np.linalg.norm(forces, axis=1), 12.2625, rtol=1e-7)
+    bad = fd.load_problem(strat.PROBLEMS / "infeasible_stance.toml")
+    st_, delta = ref.Reference(ref.Geometry.of(bad)).feasibility_margin()
+    assert delta < -BOUNDARY
+    sol = fd.solve(bad)
+    assert sol.status == "infeasible"
+    assert ref.check_certificate(ref.Geometry.of(bad), sol.certificate).ok
+    # a certificate that is not one: its value turned negative
+    flipped = type(sol.certificate)(-sol.certificate.y, sol.certificate.lower,
+                                    sol.certificate.upper, 0.0, False)
+    assert not ref.check_certificate(ref.Geometry.of(bad), flipped).ok

@@ -89,8 +89,8 @@ def _value(objective: str, geo: ref.Geometry, sol, options: dict) -> float | Non
         return ref.norm_value(geo, sol)
     if objective == "track":
         return ref.norm_value(geo, sol, options["reference"])
-    if objective == "min_peak":
-        return ref.peak_value(sol)
+    if objective == "min_peak":  # t*; the least-norm forces may peak up to 1e-7 above it
+        return float(sol.info.get("peak", ref.peak_value(sol)))
     if objective == "max_force_margin":
         return ref.force_margin_value(geo, sol)
     if objective == "max_margin":
