@@ -267,7 +267,7 @@ def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) 
         if hi > 1e8:
             return Reference("infeasible", None)
     lo = 0.0
-    if model.feasible(1e-9):  # then mu* <= 1e-9: no friction is needed (to the tolerance)
+    if model.feasible(1e-9):  # little friction is needed: bisect below 1e-9
         hi = 1e-9
     while hi - lo > tol * max(hi, 1e-3):
         mid = math.sqrt(lo * hi) if lo > 0 and hi > 4 * lo else 0.5 * (lo + hi)
@@ -275,7 +275,7 @@ def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) 
         if ok is None:  # a level the solver cannot decide: stop with the bracket
             break
         lo, hi = (lo, mid) if ok else (mid, hi)
-    mu = 0.0 if hi <= 1e-9 else hi
+    mu = 0.0 if hi <= 1e-12 else hi
     width = max(mu, 1e-3)
     sums = [model.total_normal(mu + frac * width) for frac in (1e-2, 1e-4)]
     if sums[0] is not None and (sums[1] is None or sums[1] > 10.0 * sums[0]):
@@ -327,10 +327,10 @@ def _refuted(problem: fd.DistributionProblem, sol: fd.Solution, ref: Reference) 
     mu_required (checked here, without the library)."""
     F = _mass_scale(problem)
     if ref.mu < sol.mu_required:
-        at = _with_mu(problem, ref.mu)
+        at = _with_mu(problem, max(ref.mu, 1e-12))  # (a soft finger needs mu > 0)
         cert = find_certificate(Layout(at), get_backend(None))
         return cert is not None and certificate_ok(at, cert, rtol=1e-11)
-    at = _with_mu(problem, sol.mu_required)
+    at = _with_mu(problem, max(sol.mu_required, 1e-12))
     return (wrench_residual(problem, sol) <= 1e-8 * F
             and cone_violation(at, sol) <= 1e-8 * F)
 
