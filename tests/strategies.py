@@ -94,7 +94,9 @@ def _frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(n, t1)
 
 
-mus = st.one_of(st.floats(0.05, 1.2), st.sampled_from([0.0, 1e-6, 0.3, 0.5, 2.0]))
+mus = st.one_of(st.floats(0.05, 1.2), st.floats(0.2, 1.0), st.floats(0.3, 0.9),
+                st.sampled_from([0.0, 1e-6, 0.3, 0.5, 2.0]))
+"""Friction coefficients: mostly ordinary, sometimes 0 or 1e-6 (near-degenerate) or large."""
 unit_floats = st.floats(0.0, 1.0)
 
 
@@ -150,9 +152,9 @@ def stance(draw) -> tuple[fd.DistributionProblem, tuple[str, ...]]:
                                                     "slope", "single"]))
     n = draw(st.integers(3, 6)) if shape not in ("single",) else 1
     radius = draw(st.floats(0.15, 0.6))
-    ang = sorted(draw(st.lists(st.floats(0, 2 * math.pi), min_size=n, max_size=n)))
-    if shape == "edge":  # spread feet evenly so that consecutive ones bound the hull
-        ang = list(np.linspace(0, 2 * math.pi, n, endpoint=False) + ang[0])
+    start = draw(st.floats(0, 2 * math.pi))
+    jitter = 0.0 if shape == "edge" else 0.4  # edge: even spread, consecutive feet bound the hull
+    ang = [start + 2 * math.pi * i / n + draw(st.floats(-jitter, jitter)) for i in range(n)]
     mass = draw(st.floats(2.0, 60.0))
     load = mass * 9.81
     pts = []
@@ -187,6 +189,8 @@ def stance(draw) -> tuple[fd.DistributionProblem, tuple[str, ...]]:
         contacts = [fd.PointContact(name="c0", position=p0, normal=nrm, mu=math.tan(tilt))]
         com = np.array([0.0, 0.0, 0.5])
         tags.append("boundary")
+    elif shape == "single":  # one contact right under the com: G has rank 5 at most
+        com[:2] = pts[0][:2]
     elif draw(st.booleans()):
         wrench[:3] = np.array(draw(st.lists(st.floats(-0.1, 0.1), min_size=3, max_size=3))) * load
         wrench[3:] = np.array(draw(st.lists(st.floats(-0.05, 0.05), min_size=3,
@@ -200,7 +204,7 @@ def stance(draw) -> tuple[fd.DistributionProblem, tuple[str, ...]]:
         C[1, 3 * (nc - 1) : 3 * nc] = [0.3, 0.4, 1.0]  # a mixed row of the last one
         lo = draw(st.floats(-0.3, 0.05))
         hi = lo + draw(st.floats(0.01, 0.5))
-        up = draw(st.sampled_from([math.inf, 0.5, 1.0]))
+        up = draw(st.sampled_from([math.inf, 1.0, 2.0]))
         cons = (fd.LinearForceConstraint(C, [lo * load, -math.inf], [hi * load, up * load]),)
         tags.append("linear")
     prob = fd.DistributionProblem(tuple(contacts), body, cone=draw(cones()), name="stance",
