@@ -38,7 +38,7 @@ class ConeSpec:
     type
         ``"exact"`` (second-order cone, default) or ``"pyramid"``.
     facets
-        Number of pyramid facets ``k >= 3``.
+        Number of pyramid facets, ``3 <= k <= 720`` (``_validate.MAX_FACETS``).
     approximation
         ``"inner"`` (edges on the cone) or ``"outer"`` (faces tangent to the cone).
     """
@@ -50,8 +50,9 @@ class ConeSpec:
     def __post_init__(self) -> None:
         v.choice("cone.type", self.type, CONE_TYPES)
         v.choice("cone.approximation", self.approximation, APPROXIMATIONS)
-        if isinstance(self.facets, bool) or not isinstance(self.facets, int) or self.facets < 3:
-            raise v.InputError("cone.facets", "must be an integer >= 3", self.facets)
+        facets = v.integer("cone.facets", self.facets, minimum=v.MIN_FACETS,
+                           maximum=v.MAX_FACETS)
+        object.__setattr__(self, "facets", facets)
 
     def describe(self) -> str:
         """Human-readable name, e.g. ``"pyramid (8 facets, inner)"``."""

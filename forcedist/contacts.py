@@ -5,7 +5,8 @@ Conventions
 - SI units: positions [m], forces [N], torsion radius ``gamma`` [m].
 - The unit normal ``n`` points **into the body that receives the contact force**;
   the normal part of the force ``fn = f · n >= 0`` (contacts push, never pull).
-  A non-unit normal is normalised; a zero or non-finite one is an input error.
+  A non-unit normal is normalised (scaled by its largest entry first, so any finite
+  non-zero vector keeps its direction); a zero or non-finite one is an input error.
 - Local frame ``(t1, t2, n)``: ``t1`` is the normalised projection of ``tangent`` (if
   given), else of world x, or of world y when x is within 1e-6 of parallel to ``n``;
   ``t2 = n × t1``.
@@ -48,7 +49,9 @@ def contact_frame(normal: np.ndarray, tangent: np.ndarray | None = None) -> np.n
         ex = np.array([1.0, 0.0, 0.0])
         guess = ex if np.linalg.norm(np.cross(ex, n)) > 1e-6 else np.array([0.0, 1.0, 0.0])
     else:
-        guess = tangent
+        guess, size = v.normalized(np.asarray(tangent, dtype=float))  # no overflow
+        if size == 0.0:
+            raise InputError("tangent", "must be a non-zero vector", tangent)
     t1 = guess - np.dot(guess, n) * n
     norm = np.linalg.norm(t1)
     if norm < 1e-9:
@@ -128,8 +131,7 @@ class Contact:
     frame: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise InputError("name", "must be a non-empty string", self.name)
+        v.name("name", self.name)
         f = self._field
         set_ = object.__setattr__
         set_(self, "position", v.vector(f("position"), self.position))
@@ -217,7 +219,9 @@ class SurfaceContact(Contact):
     position: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        verts = v.matrix(self._field("vertices"), self.vertices, None, 3)
+        v.name("name", self.name)
+        verts = v.matrix(self._field("vertices"), self.vertices, None, 3,
+                         max_rows=v.MAX_VERTICES)
         if verts.shape[0] < 3:
             raise InputError(self._field("vertices"), "needs at least 3 vertices", self.vertices)
         object.__setattr__(self, "vertices", verts)

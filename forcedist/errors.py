@@ -80,6 +80,13 @@ class UnknownNameError(InputError):
     """A name (objective, solver, cone, kind ...) is not one of the known ones."""
 
 
+class LimitExceededError(InputError):
+    """An input is larger than a stated limit (contacts, facets, file size, nesting).
+
+    The limits are named constants in ``forcedist._validate`` (``MAX_CONTACTS`` ...).
+    """
+
+
 class SolverNotAvailableError(ForcedistError):
     """A requested solver backend exists but its package is not installed.
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
+import re
+import stat
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -17,9 +20,10 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from . import _validate as v
 from .cones import ConeSpec
 from .contacts import CONTACT_TYPES, Contact
-from .errors import InputError, ProblemFileError
+from .errors import InputError, LimitExceededError, ProblemFileError
 from .problem import Body, DistributionProblem, ObjectiveSpec
 
 KIND_LOADERS: dict[str, str] = {
@@ -47,36 +51,125 @@ def _resolve(target: str) -> Any:
     return getattr(importlib.import_module(module), func)
 
 
-def load_problem(path: str | Path) -> Any:
+def load_problem(path: str | os.PathLike[str]) -> Any:
     """Read a problem file of any kind.
+
+    Only a regular file of at most :data:`~forcedist._validate.MAX_FILE_BYTES` is read;
+    it is opened without blocking (a FIFO, device or directory is refused, never
+    waited on).  Arrays and tables may nest at most
+    :data:`~forcedist._validate.MAX_NESTING` deep.
 
     Raises
     ------
     ProblemFileError
-        The file is missing, not TOML, or does not describe a valid problem; the
-        message names the file and the field.
+        The file is missing, not a regular file, too large, not TOML, or does not
+        describe a valid problem; the message names the file and the field.
+    InputError
+        ``path`` is not a path.
     """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise InputError("path", "must be a file path (str or os.PathLike)", path)
     path = Path(path)
+    src = str(path)
+    data = read_regular_file(path)
     try:
-        text = path.read_bytes().decode("utf-8")
-    except OSError as err:
-        raise ProblemFileError(str(path), "file", f"cannot read: {err.strerror}") from None
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ProblemFileError(str(path), "file", "is not UTF-8 text") from None
+        raise ProblemFileError(src, "file", "is not UTF-8 text") from None
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ProblemFileError(str(path), "file", f"is not valid TOML: {err}") from None
-    return problem_from_table(table, path.parent, str(path))
+        raise ProblemFileError(src, "file", f"is not valid TOML: {err}") from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        raise ProblemFileError(src, "file", f"has nesting deeper than {v.MAX_NESTING} levels "
+                               "(limit)") from None
+    try:
+        check_nesting(table)
+    except InputError as err:
+        raise ProblemFileError.wrap(src, err) from None
+    return problem_from_table(table, path.parent, src)
+
+
+_FILE_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"),
+               (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+               (stat.S_ISSOCK, "a socket"))
+
+
+def read_regular_file(path: Path, limit: int = v.MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes.
+
+    Opened with ``O_NONBLOCK`` and checked with ``fstat`` before any read, so a FIFO
+    (or a device) is refused at once instead of blocking.
+
+    Raises
+    ------
+    ProblemFileError
+        Field ``file``: cannot be opened, is not a regular file, or is too large.
+    """
+    src = str(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    flags |= getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as err:
+        raise ProblemFileError(src, "file", f"cannot read: {err.strerror}") from None
+    except ValueError:  # e.g. an embedded NUL character
+        raise ProblemFileError(src, "file", "is not a valid path") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            what = next((name for test, name in _FILE_KINDS if test(mode)), "not a file")
+            raise ProblemFileError(src, "file", f"must be a regular file, not {what}")
+        chunks: list[bytes] = []
+        size = 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as err:
+        raise ProblemFileError(src, "file", f"cannot read: {err.strerror}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise ProblemFileError(src, "file", f"is larger than {limit} bytes "
+                               f"({limit / 2**20:g} MiB, the limit)")
+    return b"".join(chunks)
+
+
+def check_nesting(table: Mapping[str, Any], limit: int = v.MAX_NESTING) -> None:
+    """Refuse arrays and tables nested deeper than ``limit`` (iterative walk).
+
+    Raises
+    ------
+    LimitExceededError
+        Names the dotted path of the first value that is too deep.
+    """
+    stack: list[tuple[Any, str, int]] = [(table, "", 0)]
+    while stack:
+        value, where, depth = stack.pop()
+        if depth > limit:  # name the key, not the run of array indices below it
+            raise LimitExceededError(re.sub(r"(\[\d+\])+$", "", where) or "file",
+                                     f"nesting deeper than {limit} levels (limit)")
+        if isinstance(value, Mapping):
+            stack.extend((x, f"{where}.{k}" if where else str(k), depth + 1)
+                         for k, x in value.items())
+        elif isinstance(value, list):
+            stack.extend((x, f"{where}[{i}]", depth + 1) for i, x in enumerate(value))
 
 
 def problem_from_table(table: Mapping[str, Any], base_dir: Path, source: str = "<table>") -> Any:
     """Build a problem from a parsed TOML table (``base_dir``: for relative paths)."""
+    if not isinstance(table, Mapping):
+        raise ProblemFileError(source, "file", "must be a TOML table", table)
     kind = table.get("kind")
     if kind is None:
         raise ProblemFileError(source, "kind", "is missing", options=list(KIND_LOADERS))
-    if kind not in KIND_LOADERS:
-        raise ProblemFileError(source, "kind", f"unknown kind {kind!r}", kind, list(KIND_LOADERS))
+    if not isinstance(kind, str) or kind not in KIND_LOADERS:
+        shown = repr(kind) if isinstance(kind, str) else "a " + type(kind).__name__
+        raise ProblemFileError(source, "kind", f"unknown kind {shown}", kind,
+                               list(KIND_LOADERS))
     try:
         return _resolve(KIND_LOADERS[kind])(table, Path(base_dir))
     except ProblemFileError:
@@ -106,12 +199,12 @@ def _plain(value: Any) -> Any:
 
 
 def check_keys(table: Mapping[str, Any], allowed: set[str] | frozenset[str], where: str) -> None:
-    """Raise for the first key of ``table`` not in ``allowed``."""
+    """Raise for the first key of ``table`` not in ``allowed`` (``table`` must be a table)."""
     if not isinstance(table, Mapping):
-        raise InputError(where, "must be a table", table)
+        raise InputError(where or "file", "must be a table", table)
     for key in table:
         if key not in allowed:
-            name = f"{where}.{key}" if where else key
+            name = f"{where}.{key}" if where else str(key)
             raise InputError(name, "unknown key", key, sorted(allowed))
 
 
@@ -120,6 +213,40 @@ def require(table: Mapping[str, Any], key: str, where: str) -> Any:
     if key not in table:
         raise InputError(f"{where}.{key}" if where else key, "is required")
     return table[key]
+
+
+def list_of_tables(table: Mapping[str, Any], key: str, *, required: bool = False,
+                   limit: int = v.MAX_CONTACTS) -> list[Mapping[str, Any]]:
+    """``table[key]`` as a list of tables (``[[key]]``) of at most ``limit`` entries.
+
+    Raises
+    ------
+    InputError
+        Missing (when ``required``), not a list of tables, empty (when ``required``), or
+        longer than ``limit``.
+    """
+    if key not in table:
+        if required:
+            raise InputError(key, f"is required: a non-empty list of [[{key}]] tables")
+        return []
+    raw = table[key]
+    if not isinstance(raw, list):
+        raise InputError(key, f"must be a list of [[{key}]] tables", raw)
+    v.count(key, len(raw), limit, "entries")
+    for i, t in enumerate(raw):
+        if not isinstance(t, Mapping):
+            raise InputError(f"{key}[{i}]", "must be a table", t)
+    if required and not raw:
+        raise InputError(key, f"must be a non-empty list of [[{key}]] tables")
+    return raw
+
+
+def header_text(table: Mapping[str, Any]) -> tuple[str, str]:
+    """The ``name`` and ``description`` of a problem table (strings, default empty)."""
+    name = v.text("name", table.get("name", ""))
+    if len(name) > v.MAX_NAME_CHARS:
+        v.name("name", name)
+    return name, v.text("description", table.get("description", ""))
 
 
 # ----- distribution ---------------------------------------------------------------------
@@ -136,8 +263,9 @@ def contact_from_table(t: Mapping[str, Any], where: str) -> Contact:
     """One ``[[contacts]]`` entry."""
     check_keys(t, CONTACT_KEYS - {"frame"}, where)
     kind = t.get("type", "point")
-    if kind not in CONTACT_TYPES:
-        raise InputError(f"{where}.type", f"unknown contact type {kind!r}", kind,
+    if not isinstance(kind, str) or kind not in CONTACT_TYPES:
+        shown = repr(kind) if isinstance(kind, str) else "a " + type(kind).__name__
+        raise InputError(f"{where}.type", f"unknown contact type {shown}", kind,
                          list(CONTACT_TYPES))
     for key in {"torsion", "vertices"} - PER_TYPE[kind]:
         if key in t:
@@ -158,38 +286,37 @@ def contact_from_table(t: Mapping[str, Any], where: str) -> Contact:
         return CONTACT_TYPES[kind](**kwargs)
     except InputError as err:
         key = err.field.rsplit(".", 1)[-1]
-        raise InputError(f"{where}.{key}", err.message, err.value, err.options) from None
+        raise type(err)(f"{where}.{key}", err.message, err.value, err.options) from None
 
 
-def body_from_table(t: Mapping[str, Any]) -> Body:
+def body_from_table(t: Any) -> Body:
+    """The ``[body]`` table; ``mass`` is required (``mass = 0``: a wrench-only load)."""
     check_keys(t, BODY_KEYS, "body")
+    require(t, "mass", "body")
     return Body(**dict(t))
 
 
-def cone_from_table(t: Mapping[str, Any]) -> ConeSpec:
+def cone_from_table(t: Any) -> ConeSpec:
+    """The ``[cone]`` table."""
     check_keys(t, CONE_KEYS, "cone")
     return ConeSpec(**dict(t))
 
 
-def objective_from_table(t: Mapping[str, Any] | None) -> ObjectiveSpec:
-    from .objectives import get_objective
-
+def objective_from_table(t: Any) -> ObjectiveSpec:
+    """The ``[objective]`` table (default ``min_norm``); its options are checked."""
     if t is None:
         return ObjectiveSpec()
     if not isinstance(t, Mapping):
         raise InputError("objective", "must be a table", t)
-    name = t.get("name", "min_norm")
-    spec = ObjectiveSpec(name, {k: val for k, val in t.items() if k != "name"})
-    get_objective(spec.name).parse_options(spec.options)
-    return spec
+    return ObjectiveSpec(t.get("name", "min_norm"),
+                         {k: val for k, val in t.items() if k != "name"})
 
 
 def distribution_from_table(table: Mapping[str, Any], base_dir: Path) -> DistributionProblem:
     """A :class:`DistributionProblem` from a ``kind = "distribution"`` table."""
     check_keys(table, TOP_KEYS, "")
-    raw_contacts = require(table, "contacts", "")
-    if not isinstance(raw_contacts, list) or not raw_contacts:
-        raise InputError("contacts", "must be a non-empty list of [[contacts]] tables")
+    name, description = header_text(table)
+    raw_contacts = list_of_tables(table, "contacts", required=True)
     robot = None
     constraints: tuple = ()
     if "robot" in table:
@@ -198,14 +325,14 @@ def distribution_from_table(table: Mapping[str, Any], base_dir: Path) -> Distrib
         contacts, body, constraints = robot.contacts, robot.body, tuple(robot.constraints)
     else:
         contacts = [contact_from_table(t, f"contacts[{i}]") for i, t in enumerate(raw_contacts)]
-        body = body_from_table(table.get("body", {}))
+        body = body_from_table(require(table, "body", ""))
     return DistributionProblem(
         tuple(contacts),
         body,
         objective_from_table(table.get("objective")),
         cone_from_table(table.get("cone", {})),
-        name=str(table.get("name", "")),
-        description=str(table.get("description", "")),
+        name=name,
+        description=description,
         robot=robot,
         constraints=constraints,
     )

@@ -7,6 +7,7 @@ extra wrench is given about ``o``.  Contact forces balance it: ``G f = -w``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
@@ -22,14 +23,14 @@ from .wrench import gravity_wrench
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Body:
-    """The loaded body.
+    """The loaded body (every argument is a keyword; ``mass`` is required).
 
     Parameters
     ----------
     mass
-        Mass ``m`` [kg], ``>= 0``.
+        Mass ``m`` [kg], ``>= 0``; required (``mass=0`` states a wrench-only load).
     com
         Centre of mass ``c`` [m], shape ``(3,)``.
     gravity
@@ -41,7 +42,7 @@ class Body:
         defaults to the centre of mass.
     """
 
-    mass: float = 0.0
+    mass: float = None  # type: ignore[assignment]  # required: checked in __post_init__
     com: np.ndarray = field(default_factory=lambda: np.zeros(3))
     gravity: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_GRAVITY))
     wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
@@ -49,6 +50,8 @@ class Body:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
+        if self.mass is None:
+            raise InputError("body.mass", "is required (mass=0 states a wrench-only load)")
         set_(self, "mass", v.number("body.mass", self.mass, minimum=0.0))
         set_(self, "com", v.vector("body.com", self.com))
         set_(self, "gravity", v.vector("body.gravity", self.gravity))
@@ -75,10 +78,12 @@ class ObjectiveSpec:
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        from .objectives import objective_names
+        from .objectives import get_objective, objective_names
 
         v.choice("objective.name", self.name, objective_names())
-        object.__setattr__(self, "options", dict(self.options))
+        options = dict(v.mapping("objective.options", self.options))
+        get_objective(self.name).parse_options(options)  # names the first bad option
+        object.__setattr__(self, "options", options)
 
 
 @dataclass(frozen=True)
@@ -105,20 +110,37 @@ class LinearForceConstraint:
     labels: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        C = np.atleast_2d(np.asarray(self.C, dtype=float))
+        C = np.atleast_2d(v.real_array("constraints.C", self.C, "a matrix of numbers"))
+        if C.ndim != 2:
+            raise InputError("constraints.C", f"must be a matrix, got shape {C.shape}", C)
         r = C.shape[0]
-        lo = np.asarray(self.lower, dtype=float).reshape(-1)
-        hi = np.asarray(self.upper, dtype=float).reshape(-1)
-        if lo.shape != (r,) or hi.shape != (r,):
-            raise InputError("constraints.lower/upper", f"must have shape ({r},)", (lo, hi))
-        if np.any(np.isnan(C)) or np.any(np.isinf(C)):
+        v.count("constraints.C", r, v.MAX_CONSTRAINT_ROWS, "rows")
+        if not np.all(np.isfinite(C)):
             raise InputError("constraints.C", "must be finite", C)
+        bounds = []
+        for key, raw, bad in (("lower", self.lower, math.inf), ("upper", self.upper, -math.inf)):
+            b = v.real_array(f"constraints.{key}", raw, f"{r} numbers").reshape(-1)
+            if b.shape != (r,):
+                raise InputError(f"constraints.{key}", f"must have shape ({r},), got {b.shape}",
+                                 raw)
+            if np.any(np.isnan(b)):
+                raise InputError(f"constraints.{key}", "must not be nan (inf means no bound)",
+                                 raw)
+            if np.any(b == bad):
+                raise InputError(f"constraints.{key}", f"must not be {bad}", raw)
+            bounds.append(b)
+        lo, hi = bounds
         if np.any(lo > hi):
             raise InputError("constraints.lower", "must be <= upper", lo)
+        if isinstance(self.labels, str) or not isinstance(self.labels, (list, tuple)):
+            raise InputError("constraints.labels", "must be a list of strings", self.labels)
+        labels = tuple(v.text(f"constraints.labels[{i}]", s) for i, s in enumerate(self.labels))
+        if labels and len(labels) != r:
+            raise InputError("constraints.labels", f"must have {r} entries", labels)
         object.__setattr__(self, "C", C)
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
-        object.__setattr__(self, "labels", tuple(self.labels))
+        object.__setattr__(self, "labels", labels)
 
 
 @dataclass(frozen=True)
@@ -130,7 +152,7 @@ class DistributionProblem:
     contacts
         The contacts, in order (names unique).
     body
-        Mass, centre of mass, gravity and extra wrench.
+        Mass, centre of mass, gravity and extra wrench (required).
     objective
         What to optimise (default ``min_norm``).
     cone
@@ -146,7 +168,7 @@ class DistributionProblem:
     kind: ClassVar[str] = "distribution"
 
     contacts: tuple[Contact, ...]
-    body: Body = field(default_factory=Body)
+    body: Body = None  # type: ignore[assignment]  # required: checked in __post_init__
     objective: ObjectiveSpec = field(default_factory=ObjectiveSpec)
     cone: ConeSpec = field(default_factory=ConeSpec)
     name: str = ""
@@ -155,27 +177,36 @@ class DistributionProblem:
     constraints: tuple[LinearForceConstraint, ...] = ()
 
     def __post_init__(self) -> None:
-        contacts = tuple(self.contacts)
-        cons = tuple(self.constraints)
+        set_ = object.__setattr__
+        contacts = v.sequence("contacts", self.contacts)
+        if not contacts:
+            raise InputError("contacts", "at least one contact is needed", self.contacts)
+        v.count("contacts", len(contacts), v.MAX_CONTACTS, "contacts")
+        for i, c in enumerate(contacts):
+            v.instance(f"contacts[{i}]", c, Contact, "a Contact (PointContact, ...)")
+        names = [c.name for c in contacts]
+        if len(set(names)) != len(names):
+            dup = {n for n in names if names.count(n) > 1}
+            raise InputError("contacts", f"duplicate contact names {sorted(dup)}", names)
+        set_(self, "contacts", contacts)
+        if self.body is None:
+            raise InputError("body", "is required: a Body(mass=..., ...)")
+        v.instance("body", self.body, Body, "a Body")
+        if isinstance(self.objective, str):
+            set_(self, "objective", ObjectiveSpec(self.objective))
+        v.instance("objective", self.objective, ObjectiveSpec, "an ObjectiveSpec or a name")
+        if isinstance(self.cone, str):
+            set_(self, "cone", ConeSpec(self.cone))
+        v.instance("cone", self.cone, ConeSpec, "a ConeSpec or 'exact'/'pyramid'")
+        v.text("name", self.name)
+        v.text("description", self.description)
+        cons = v.sequence("constraints", self.constraints)
         for i, con in enumerate(cons):
-            if not isinstance(con, LinearForceConstraint):
-                raise InputError(f"constraints[{i}]", "must be a LinearForceConstraint", con)
+            v.instance(f"constraints[{i}]", con, LinearForceConstraint, "a LinearForceConstraint")
             if con.C.shape[1] != 3 * len(contacts):
                 raise InputError(f"constraints[{i}].C",
                                  f"must have {3 * len(contacts)} columns", con.C.shape)
-        object.__setattr__(self, "constraints", cons)
-        if not contacts:
-            raise InputError("contacts", "at least one contact is needed", self.contacts)
-        for i, c in enumerate(contacts):
-            if not isinstance(c, Contact):
-                raise InputError(f"contacts[{i}]", "must be a Contact", c)
-        names = [c.name for c in contacts]
-        dup = {n for n in names if names.count(n) > 1}
-        if dup:
-            raise InputError("contacts", f"duplicate contact names {sorted(dup)}", names)
-        object.__setattr__(self, "contacts", contacts)
-        if isinstance(self.objective, str):
-            object.__setattr__(self, "objective", ObjectiveSpec(self.objective))
+        set_(self, "constraints", cons)
 
     @property
     def names(self) -> list[str]:
@@ -208,6 +239,9 @@ class DistributionProblem:
             return self
         if isinstance(objective, ObjectiveSpec):
             return self.replace(objective=objective)
+        if objective is not None and not isinstance(objective, str):
+            raise InputError("objective", "must be an objective name or an ObjectiveSpec",
+                             objective)
         name = objective or self.objective.name
         base = dict(self.objective.options) if name == self.objective.name else {}
         base.update(options)
@@ -219,6 +253,7 @@ class DistributionProblem:
             return self
         if isinstance(cone, str):
             cone = ConeSpec(cone, self.cone.facets, self.cone.approximation)
+        v.instance("cone", cone, ConeSpec, "a ConeSpec or 'exact'/'pyramid'")
         return self.replace(cone=cone)
 
     def to_toml(self) -> str:
@@ -226,4 +261,5 @@ class DistributionProblem:
         from .io import dump_problem
 
         return dump_problem(self)
+
 

@@ -99,10 +99,10 @@ BAD = {
                          "normal=[0,0,0]\nmu=0.5\n", "contacts[0].normal"),
     "bad_kind.toml": ("kind = 'distributon'\n", "kind"),
     "bad_toml.toml": ("kind = \n", "file"),
-    "bad_objective.toml": ("kind = 'distribution'\n[objective]\nname='max_fun'\n"
+    "bad_objective.toml": ("kind = 'distribution'\n[body]\nmass=1\n[objective]\nname='max_fun'\n"
                            "[[contacts]]\nposition=[0,0,0]\nnormal=[0,0,1]\nmu=0.5\n",
                            "objective.name"),
-    "bad_cone.toml": ("kind = 'distribution'\n[cone]\ntype='pyramid'\nfacets=2\n"
+    "bad_cone.toml": ("kind = 'distribution'\n[body]\nmass=1\n[cone]\ntype='pyramid'\nfacets=2\n"
                       "[[contacts]]\nposition=[0,0,0]\nnormal=[0,0,1]\nmu=0.5\n", "cone.facets"),
     "missing_mu.toml": ("kind = 'distribution'\n[[contacts]]\nposition=[0,0,0]\n"
                         "normal=[0,0,1]\n", "contacts[0].mu"),

@@ -147,6 +147,7 @@ class DynamicContact:
     name: str = ""
 
     def __post_init__(self) -> None:
+        v.text("name", self.name)
         tag = f"contacts[{self.name}]" if self.name else "contact"
         object.__setattr__(self, "mode", v.choice(f"{tag}.mode", self.mode, CONTACT_MODES))
         object.__setattr__(self, "point", v.vector(f"{tag}.point", self.point))

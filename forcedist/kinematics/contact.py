@@ -111,6 +111,7 @@ def find_contact(
     position
         Body origin ``p`` [m], ``(3,)``.
     """
+    v.instance("body", body, Ellipsoid, "an Ellipsoid (or a sphere())")
     R = v.matrix("rotation", rotation, 3, 3)
     p = v.vector("position", position)
     if isinstance(env, Plane):
@@ -200,6 +201,9 @@ def contact_velocity(
     omega
         Angular velocity [rad/s], ``(3,)``.
     """
+    v.instance("geom", geom, ContactGeometry, "a ContactGeometry (from find_contact)")
+    v_lin = v.vector("v_lin", v_lin)
+    omega = v.vector("omega", omega)
     n, r = geom.normal, geom.lever
     vs = v_lin + np.cross(omega, r)
     vs_t = vs - (n @ vs) * n
@@ -273,7 +277,11 @@ def contact_acceleration(
     a_lin, alpha
         Classical acceleration of the body origin [m/s²] and angular acceleration [rad/s²].
     """
+    v.instance("env", env, (Plane, CylinderGroove), "a Plane or a CylinderGroove")
+    v.instance("body", body, Ellipsoid, "an Ellipsoid")
     vel = contact_velocity(geom, v_lin, omega)
+    v_lin, omega = v.vector("v_lin", v_lin), v.vector("omega", omega)
+    a_lin, alpha = v.vector("a_lin", a_lin), v.vector("alpha", alpha)
     n, r, R = geom.normal, geom.lever, geom.rotation
     u, w, nd = vel.env_point_rate, vel.body_point_rate, vel.normal_rate
     vs = vel.slip - vel.separation_rate * n
@@ -355,6 +363,7 @@ def contact_constraints(
     """
     kind = v.choice("kind", kind, CONSTRAINT_KINDS)
     vel = contact_velocity(geom, v_lin, omega)
+    omega = v.vector("omega", omega)
     n, r = geom.normal, geom.lever
     point_rows = np.hstack([np.eye(3), -skew(r)])
     point_bias = np.cross(omega, np.cross(omega, r)) + np.cross(omega, vel.body_point_rate)

@@ -84,9 +84,14 @@ def integrate_contact_motion(
     slip
         ``slip(t, geom)`` [m/s]; its tangent part is used.  ``None``: rolling.
     """
+    v.instance("body", body, Ellipsoid, "an Ellipsoid")
+    v.instance("env", env, (Plane, CylinderGroove), "a Plane or a CylinderGroove")
+    if not callable(omega):
+        raise InputError("omega", "must be a function omega(t, geom)", omega)
+    if slip is not None and not callable(slip):
+        raise InputError("slip", "must be a function slip(t, geom) or None", slip)
     T = v.number("duration", duration, minimum=0.0, strict=True)
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-        raise InputError("steps", "must be an integer >= 1", steps)
+    steps = v.integer("steps", steps, minimum=1, maximum=10_000_000)
     h = T / steps
     R = _orthonormalise(v.matrix("rotation", rotation, 3, 3))
     p = v.vector("position", position).copy()

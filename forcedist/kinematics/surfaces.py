@@ -49,6 +49,18 @@ class Quadric:
     c: float
     s: float
 
+    def __post_init__(self) -> None:
+        Q = v.matrix("quadric.Q", self.Q, 3, 3)
+        if not np.allclose(Q, Q.T, rtol=0.0, atol=1e-12 * max(1.0, float(np.abs(Q).max()))):
+            raise InputError("quadric.Q", "must be symmetric", self.Q)
+        object.__setattr__(self, "Q", Q)
+        object.__setattr__(self, "b", v.vector("quadric.b", self.b))
+        object.__setattr__(self, "c", v.number("quadric.c", self.c))
+        s = v.number("quadric.s", self.s)
+        if s not in (1.0, -1.0):
+            raise InputError("quadric.s", "must be +1 or -1", self.s)
+        object.__setattr__(self, "s", s)
+
     def value(self, x: np.ndarray) -> float:
         """``f(x)``; zero on the surface."""
         return float(x @ self.Q @ x + self.b @ x + self.c)

@@ -22,6 +22,7 @@ import contextlib
 import math
 import os
 import tempfile
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .. import _validate as v
 from ..errors import InputError
 
 UNLIMITED = 1e300
@@ -52,6 +54,66 @@ def _captured_stderr() -> Iterator[list[str]]:
             tmp.seek(0)
             text = tmp.read().decode("utf-8", "replace")
             lines.extend(s.strip() for s in text.splitlines() if s.strip())
+
+
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def check_urdf_inertials(path: Path, field: str = "robot.urdf") -> None:
+    """Refuse a URDF whose ``<inertial>`` values urdfdom would drop or misread.
+
+    Every ``<link>``'s ``<mass value>`` must be a finite number ``>= 0`` and its
+    ``<inertia>`` attributes (all six) finite numbers; the ``<origin>`` of the inertial,
+    if given, finite numbers.  (urdfdom prints an error and drops the whole inertial for
+    a mass of ``nan``, ``inf`` or ``abc``; the robot would then be solved for the wrong
+    mass.)
+
+    Raises
+    ------
+    InputError
+        ``field`` names the URDF; the message names the link and the attribute.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise InputError(field, f"{path} is not valid XML: {err}", str(path)) from None
+    except OSError as err:
+        raise InputError(field, f"{path} cannot be read: {err.strerror}", str(path)) from None
+    for link in root.iter("link"):
+        name = link.get("name", "?")
+        for inertial in link.findall("inertial"):
+            where = f"link {name!r} <inertial>"
+            mass = inertial.find("mass")
+            if mass is None:
+                raise InputError(field, f"{path}: {where} has no <mass>", str(path))
+            m = _urdf_number(path, field, f"{where} <mass value>", mass.get("value"))
+            if m < 0.0:
+                raise InputError(field, f"{path}: {where} <mass value> must be >= 0, got {m}",
+                                 str(path))
+            inertia = inertial.find("inertia")
+            if inertia is None:
+                raise InputError(field, f"{path}: {where} has no <inertia>", str(path))
+            for key in INERTIA_KEYS:
+                _urdf_number(path, field, f"{where} <inertia {key}>", inertia.get(key))
+            origin = inertial.find("origin")
+            if origin is not None:
+                for key in ("xyz", "rpy"):
+                    text = origin.get(key)
+                    for part in ([] if text is None else text.split()):
+                        _urdf_number(path, field, f"{where} <origin {key}>", part)
+
+
+def _urdf_number(path: Path, field: str, where: str, text: str | None) -> float:
+    if text is None:
+        raise InputError(field, f"{path}: {where} is missing", str(path))
+    try:
+        x = float(text)
+    except ValueError:
+        raise InputError(field, f"{path}: {where} must be a number, got {text!r}",
+                         str(path)) from None
+    if not math.isfinite(x):
+        raise InputError(field, f"{path}: {where} must be finite, got {text!r}", str(path))
+    return x
 
 
 @dataclass(frozen=True)
@@ -118,18 +180,23 @@ class RobotModel:
     """
 
     def __init__(self, urdf: str | Path, field: str = "robot.urdf") -> None:
+        if isinstance(urdf, bytes) or not isinstance(urdf, (str, os.PathLike)):
+            raise InputError(field, "must be a URDF path (str or os.PathLike)", urdf)
         path = Path(urdf)
         if not path.is_file():
             raise InputError(field, f"URDF file not found: {path}", str(urdf))
+        check_urdf_inertials(path, field)
         with _captured_stderr() as errors:
             try:
                 model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
             except ValueError:
                 model = None
-        if model is None:
-            detail = next((e for e in errors if e.startswith("Error:")), "not a valid URDF")
-            detail = detail.removeprefix("Error:").strip()
+        faults = [e.removeprefix("Error:").strip() for e in errors if e.startswith("Error:")]
+        if model is None or faults:  # urdfdom drops what it cannot parse: that is an error
+            detail = faults[0] if faults else "not a valid URDF"
             raise InputError(field, f"{path} cannot be read: {detail}", str(urdf))
+        if not pin.computeTotalMass(model) > 0.0:
+            raise InputError(field, f"{path}: the robot's total mass must be > 0", str(urdf))
         self.path = path.resolve()
         self.model = model
         self.data = model.createData()
@@ -157,10 +224,7 @@ class RobotModel:
 
     def check_q(self, q: Sequence[float] | np.ndarray, field: str = "robot.q") -> np.ndarray:
         """``q`` as a float array of length ``nq`` with its base quaternion normalised."""
-        try:
-            arr = np.asarray(q, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(field, "must be a list of numbers", q) from None
+        arr = v.real_array(field, q, "a list of numbers")
         nq = self.nq
         if arr.ndim != 1 or arr.shape[0] != nq:
             got = arr.shape[0] if arr.ndim == 1 else f"shape {arr.shape}"
@@ -170,12 +234,11 @@ class RobotModel:
                 f"qw, then {nq - 7} joint coordinates in model order), got {got}", q)
         if not np.all(np.isfinite(arr)):
             raise InputError(field, "must be finite", q)
-        quat = arr[3:7]
-        norm = float(np.linalg.norm(quat))
+        quat, norm = v.normalized(arr[3:7])
         if norm < 1e-9:
             raise InputError(field, "base quaternion q[3:7] (qx qy qz qw) must be non-zero", q)
         arr = arr.copy()
-        arr[3:7] = quat / norm
+        arr[3:7] = quat
         return arr
 
     def frame_id(self, name: str, field: str) -> int:
@@ -205,7 +268,7 @@ class RobotModel:
         q = self.check_q(q)
         ids = [self.frame_id(f, f"contacts[{i}].frame") for i, f in enumerate(frames)]
         m, d = self.model, self.data
-        g_vec = np.asarray(gravity, dtype=float)
+        g_vec = v.vector("body.gravity", gravity)
         m.gravity = pin.Motion(g_vec, np.zeros(3))
         pin.computeJointJacobians(m, d, q)  # also runs forward kinematics
         pin.updateFramePlacements(m, d)

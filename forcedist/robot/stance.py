@@ -31,6 +31,7 @@ File format (all keys checked)::
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +42,7 @@ import numpy as np
 from .. import _validate as v
 from ..contacts import PointContact
 from ..errors import InputError
-from ..io import check_keys, require
+from ..io import check_keys, list_of_tables, require
 from ..problem import DEFAULT_GRAVITY, Body, LinearForceConstraint
 from .model import Kinematics, RobotModel
 
@@ -91,10 +92,11 @@ class Terrain:
     def slope(cls, angle_deg: float, uphill: Sequence[float] = (1.0, 0.0, 0.0),
               mu: float = DEFAULT_MU, point: Sequence[float] | None = None) -> Terrain:
         """A plane rising at ``angle_deg`` along the horizontal direction ``uphill``."""
-        u = np.asarray(uphill, dtype=float)
-        u = u - u[2] * np.array([0.0, 0.0, 1.0])
-        u = u / np.linalg.norm(u)
-        a = math.radians(angle_deg)
+        u = v.vector("uphill", uphill)
+        u, size = v.normalized(u - u[2] * np.array([0.0, 0.0, 1.0]))
+        if size == 0.0:
+            raise InputError("uphill", "must have a horizontal part", uphill)
+        a = math.radians(v.number("angle_deg", angle_deg))
         return cls(np.array([0.0, 0.0, math.cos(a)]) - math.sin(a) * u, mu,
                    None if point is None else np.asarray(point, dtype=float))
 
@@ -131,8 +133,17 @@ class FrameContact:
     tangent: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        if not self.name:
-            object.__setattr__(self, "name", str(self.frame))
+        set_ = object.__setattr__
+        v.name("frame", self.frame)
+        set_(self, "name", v.name("name", self.name) if self.name != "" else self.frame)
+        for key in ("normal", "tangent"):
+            if getattr(self, key) is not None:
+                set_(self, key, v.vector(key, getattr(self, key)))
+        if self.mu is not None:
+            set_(self, "mu", v.number("mu", self.mu, minimum=0.0))
+        for key in ("priority", "weight", "fn_min"):
+            set_(self, key, v.number(key, getattr(self, key)))
+        set_(self, "fn_max", v.number("fn_max", self.fn_max, allow_inf=True))
 
     def to_table(self) -> dict[str, Any]:
         t: dict[str, Any] = {"name": self.name, "frame": self.frame}
@@ -195,24 +206,29 @@ class RobotStance:
         point: Sequence[float] | np.ndarray | None = None,
         urdf_field: str = "robot.urdf",
     ) -> None:
+        if not isinstance(model, RobotModel) and (
+                isinstance(model, bytes) or not isinstance(model, (str, os.PathLike))):
+            raise InputError(urdf_field, "must be a RobotModel or a URDF path", model)
         self.model = model if isinstance(model, RobotModel) else RobotModel(model, urdf_field)
-        self.terrain = terrain or Terrain()
-        if not isinstance(effort_limits, bool):
-            raise InputError("robot.effort_limits", "must be true or false", effort_limits)
-        self.effort_limits = effort_limits
+        self.terrain = Terrain() if terrain is None else v.instance(
+            "robot.terrain", terrain, Terrain, "a Terrain")
+        self.effort_limits = v.boolean("robot.effort_limits", effort_limits)
+        items = v.sequence("contacts", contacts, v.MAX_CONTACTS)
+        for i, c in enumerate(items):
+            v.instance(f"contacts[{i}]", c, (str, FrameContact), "a frame name or FrameContact")
         self.frame_contacts = tuple(c if isinstance(c, FrameContact) else FrameContact(c)
-                                    for c in contacts)
+                                    for c in items)
         if not self.frame_contacts:
             raise InputError("contacts", "at least one contact is needed", contacts)
         grav = v.vector("body.gravity", gravity)
         self.kinematics: Kinematics = self.model.kinematics(
             q, [c.frame for c in self.frame_contacts], grav)
         self.q = self.kinematics.q  # base quaternion normalised
-        self._q_given = np.array(q, dtype=float)  # as given, written back by to_table
+        self._q_given = np.array(q, dtype=float)  # as given (checked), written by to_table
         self.contacts = tuple(self._contact(i, c) for i, c in enumerate(self.frame_contacts))
         kin = self.kinematics
-        self.body = Body(kin.mass, kin.com, grav,
-                         np.zeros(6) if wrench is None else wrench, point)
+        self.body = Body(mass=kin.mass, com=kin.com, gravity=grav,
+                         wrench=np.zeros(6) if wrench is None else wrench, point=point)
         self.C, self.g_a = self.model.torque_map(kin)
         self.constraints: tuple[LinearForceConstraint, ...] = ()
         if effort_limits:
@@ -237,7 +253,7 @@ class RobotStance:
                 fn_min=fc.fn_min, fn_max=fc.fn_max, tangent=fc.tangent)
         except InputError as err:
             key = err.field.rsplit(".", 1)[-1]
-            raise InputError(f"{where}.{key}", err.message, err.value, err.options) from None
+            raise type(err)(f"{where}.{key}", err.message, err.value, err.options) from None
 
     # ----- results ---------------------------------------------------------------------
     @property
@@ -339,11 +355,9 @@ def _frame_contact(t: Mapping[str, Any], where: str) -> FrameContact:
     if not isinstance(frame, str):
         raise InputError(f"{where}.frame", "must be a frame name (string)", frame)
     kind = t.get("type", "point")
-    if kind != "point":
+    if not isinstance(kind, str) or kind != "point":
         raise InputError(f"{where}.type", "robot contacts are point contacts", kind, ["point"])
-    name = t.get("name", frame)
-    if not isinstance(name, str) or not name:
-        raise InputError(f"{where}.name", "must be a non-empty string", name)
+    name = v.name(f"{where}.name", t.get("name", frame))
     kw: dict[str, Any] = {}
     for key in ("normal", "tangent"):
         if key in t:
@@ -363,19 +377,21 @@ def stance_from_table(table: Mapping[str, Any], base_dir: Path) -> RobotStance:
     """The stance of a distribution file with a ``[robot]`` table (``forcedist.io`` hook)."""
     robot = table["robot"]
     check_keys(robot, ROBOT_KEYS, "robot")
+    raw_contacts = list_of_tables(table, "contacts", required=True)
     urdf = require(robot, "urdf", "robot")
     if not isinstance(urdf, str) or not urdf:
         raise InputError("robot.urdf", "must be a path (string)", urdf)
     q = require(robot, "q", "robot")
     if not isinstance(q, list):
         raise InputError("robot.q", "must be a list of numbers", q)
+    v.real_array("robot.q", q, "a list of numbers")
     body = table.get("body", {})
     if isinstance(body, Mapping):
         for key in ("mass", "com"):
             if key in body:
                 raise InputError(f"body.{key}", "comes from the robot model; remove it")
     check_keys(body, ROBOT_BODY_KEYS, "body")
-    contacts = [_frame_contact(t, f"contacts[{i}]") for i, t in enumerate(table["contacts"])]
+    contacts = [_frame_contact(t, f"contacts[{i}]") for i, t in enumerate(raw_contacts)]
     path = Path(urdf)
     if not path.is_absolute():
         path = Path(base_dir) / path

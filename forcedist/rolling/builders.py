@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .. import _validate as v
 from .model import Plane, RollingProblem, Sphere
 
 
@@ -32,8 +33,9 @@ def _problem(normals: list[np.ndarray], mus: list[float], radius: float, mass: f
 def incline(beta: float, mu: float, radius: float = 0.1, mass: float = 1.0,
             omega: np.ndarray | None = None, com_offset=None, inertia=None) -> RollingProblem:
     """A sphere on one plane inclined by ``beta`` [rad] (downhill is +x)."""
+    beta = v.number("beta", beta)
     n = np.array([math.sin(beta), 0.0, math.cos(beta)])
-    spin = np.zeros(3) if omega is None else np.asarray(omega, dtype=float)
+    spin = np.zeros(3) if omega is None else v.vector("omega", omega)
     return _problem([n], [mu], radius, mass, spin, com_offset, inertia, "incline")
 
 
@@ -53,8 +55,13 @@ def v_groove(theta: float, mu: float | tuple[float, float], tilt: float = 0.0,
     spin
         Spin about ``e_AB`` [rad/s] (``e_AB`` is +y: A is the face at -y).
     """
-    mus = (mu, mu) if np.ndim(mu) == 0 else tuple(mu)
-    R = _rot_y(tilt)
+    theta = v.number("theta", theta)
+    if not 0.0 < theta < math.pi / 2:
+        raise v.InputError("theta", "must be between 0 and pi/2 [rad]", theta)
+    mus = (mu, mu) if np.ndim(mu) == 0 else tuple(v.sequence("mu", mu))
+    if len(mus) != 2:
+        raise v.InputError("mu", "must be one number or two (mu_A, mu_B)", mu)
+    R = _rot_y(v.number("tilt", tilt))
     nA = R @ np.array([0.0, math.sin(theta), math.cos(theta)])
     nB = R @ np.array([0.0, -math.sin(theta), math.cos(theta)])
     return _problem([nA, nB], list(mus), radius, mass, spin, com_offset, inertia, "v-groove")

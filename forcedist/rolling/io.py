@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..io import check_keys, require, table_header
+from ..io import check_keys, header_text, list_of_tables, require, table_header
 from .model import SURFACE_TYPES, Plane, RollingProblem, Sphere
 
 TOP_KEYS = frozenset({"kind", "name", "description", "body", "surfaces"})
@@ -32,15 +32,16 @@ SHAPES = ("sphere",)
 
 def _reword(err: InputError, where: str) -> InputError:
     key = err.field.rsplit(".", 1)[-1]
-    return InputError(f"{where}.{key}", err.message, err.value, err.options)
+    return type(err)(f"{where}.{key}", err.message, err.value, err.options)
 
 
 def surface_from_table(t: Mapping[str, Any], where: str, index: int) -> Plane:
     """One ``[[surfaces]]`` entry."""
     check_keys(t, SURFACE_KEYS, where)
     kind = t.get("type", "plane")
-    if kind not in SURFACE_TYPES:
-        raise InputError(f"{where}.type", f"unknown surface type {kind!r}", kind,
+    if not isinstance(kind, str) or kind not in SURFACE_TYPES:
+        shown = repr(kind) if isinstance(kind, str) else "a " + type(kind).__name__
+        raise InputError(f"{where}.type", f"unknown surface type {shown}", kind,
                          list(SURFACE_TYPES))
     for key in ("point", "normal", "mu"):
         require(t, key, where)
@@ -55,8 +56,9 @@ def body_from_table(t: Mapping[str, Any]) -> Sphere:
     """The ``[body]`` table."""
     check_keys(t, BODY_KEYS, "body")
     shape = t.get("shape", "sphere")
-    if shape not in SHAPES:
-        raise InputError("body.shape", f"unknown shape {shape!r}", shape, SHAPES)
+    if not isinstance(shape, str) or shape not in SHAPES:
+        shown = repr(shape) if isinstance(shape, str) else "a " + type(shape).__name__
+        raise InputError("body.shape", f"unknown shape {shown}", shape, SHAPES)
     for key in ("radius", "mass", "center"):
         require(t, key, "body")
     kwargs = {k: val for k, val in t.items() if k != "shape"}
@@ -66,13 +68,11 @@ def body_from_table(t: Mapping[str, Any]) -> Sphere:
 def rolling_from_table(table: Mapping[str, Any], base_dir: Path) -> RollingProblem:
     """A :class:`RollingProblem` from a ``kind = "rolling"`` table (``base_dir`` unused)."""
     check_keys(table, TOP_KEYS, "")
+    name, description = header_text(table)
     body = body_from_table(require(table, "body", ""))
-    raw = require(table, "surfaces", "")
-    if not isinstance(raw, list) or not raw:
-        raise InputError("surfaces", "must be a non-empty list of [[surfaces]] tables")
+    raw = list_of_tables(table, "surfaces", required=True, limit=2)
     surfaces = tuple(surface_from_table(t, f"surfaces[{i}]", i) for i, t in enumerate(raw))
-    return RollingProblem(body, surfaces, name=str(table.get("name", "")),
-                          description=str(table.get("description", "")))
+    return RollingProblem(body, surfaces, name=name, description=description)
 
 
 def rolling_to_table(p: RollingProblem) -> dict[str, Any]:

@@ -58,8 +58,7 @@ class Plane:
     mu: float
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise InputError("name", "must be a non-empty string", self.name)
+        v.name("name", self.name)
         object.__setattr__(self, "point", v.vector(f"surface {self.name!r}.point", self.point))
         object.__setattr__(self, "normal", v.unit(f"surface {self.name!r}.normal", self.normal))
         object.__setattr__(self, "mu", v.number(f"surface {self.name!r}.mu", self.mu, minimum=0.0))
@@ -179,11 +178,16 @@ class RollingProblem:
     description: str = ""
 
     def __post_init__(self) -> None:
-        surfaces = tuple(self.surfaces)
+        v.instance("body", self.body, Sphere, "a Sphere")
+        surfaces = v.sequence("surfaces", self.surfaces)
         object.__setattr__(self, "surfaces", surfaces)
         if len(surfaces) not in (1, 2):
             raise InputError("surfaces", "a rolling problem needs one or two surfaces",
                              len(surfaces))
+        for i, s in enumerate(surfaces):
+            v.instance(f"surfaces[{i}]", s, Plane, "a Plane")
+        v.text("name", self.name)
+        v.text("description", self.description)
         names = [s.name for s in surfaces]
         if len(set(names)) != len(names):
             raise InputError("surfaces", f"duplicate surface names {names}", names)
