@@ -1,4 +1,4 @@
-"""Rolling answers that can be trusted (docs/design.md §Rolling: degeneracies,
+"""Rolling answers that can be trusted (docs/design.md §Rolling degeneracies: the
 point-interval rule, evidence).
 
 - Invariance: status, verdict, Coulomb interval and the limit directions (rates, labels,

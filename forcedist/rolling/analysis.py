@@ -13,7 +13,7 @@ The Coulomb interval follows the point-interval rule of :mod:`.coulomb`.  With o
 surface the same rules apply to the degenerate interval (``[0, 0]`` or empty) and the
 single scenario ``S``.
 
-Statuses (docs/design.md §Rolling: degeneracies, point-interval rule, evidence):
+Statuses (docs/design.md §Rolling degeneracies):
 ``optimal`` when rolling forces exist and the reported ones pass the check of
 :func:`check_forces` (cones, Newton–Euler, rolling constraints, each to 1e-8 of its
 scale); ``infeasible`` when the interval is empty and its

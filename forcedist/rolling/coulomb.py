@@ -12,16 +12,16 @@ The Coulomb interval is ``{lambda : F_k(lambda) in K_k, k = A, B}``.  Each conta
 so each cone admits an interval (:func:`cone_interval`, closed form) and the Coulomb
 interval is their intersection.
 
-Point intervals and the tolerance (docs/design.md §Rolling: degeneracies, point-interval
-rule, evidence).  A cone with ``mu = 0`` is a ray and admits a single squeeze, exactly
-when the rolling forces pass through a frictionless equilibrium; two cones can also meet
-in one squeeze (a wall with ``mu < 1`` against a floor).  Whether two such points coincide
-is decided by round-off, and differently in every frame.  The rule: the interval is
-non-empty iff ``V* = min_lambda max_k v_k(lambda) <= tau F`` (``tau = CONE_RTOL``, the
-verification gate's cone tolerance; ``F`` the problem's force scale).  When the exact
-intersection is empty but ``V* <= tau F`` the interval is the point ``[lambda*, lambda*]``
-at the minimiser.  An empty interval carries :class:`EmptyIntervalEvidence`: the
-``tau F``-inflated interval each cone admits, which do not meet.
+Point intervals and the tolerance (docs/design.md §Rolling degeneracies).  A cone with
+``mu = 0`` is a ray and admits a single squeeze, exactly when the rolling forces pass
+through a frictionless equilibrium; two cones can also meet in one squeeze (a wall with
+``mu < 1`` against a floor).  Whether two such points coincide is decided by round-off,
+and differently in every frame.  The rule: the interval is non-empty iff
+``V* = min_lambda max_k v_k(lambda) <= tau F`` (``tau = CONE_RTOL``, the verification
+gate's threshold; ``F`` the problem's force scale).  When the exact intersection is empty
+but ``V* <= tau F`` the interval is the point ``[lambda*, lambda*]`` at the minimiser.  An
+empty interval carries :class:`EmptyIntervalEvidence`: the ``tau F``-inflated interval
+each cone admits, which do not meet.
 
 One contact: ``D`` (3, 3) is invertible and the rolling force is unique; there is no
 squeeze, which we define as ``0``.  The interval is ``[0, 0]`` when that force lies in the
