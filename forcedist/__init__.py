@@ -11,6 +11,7 @@ from .distributor import Distributor
 from .errors import (
     ForcedistError,
     InputError,
+    LimitExceededError,
     ProblemFileError,
     SolverError,
     SolverNotAvailableError,
@@ -32,6 +33,7 @@ __all__ = [
     "Distributor",
     "ForcedistError",
     "InputError",
+    "LimitExceededError",
     "LinearForceConstraint",
     "ObjectiveSpec",
     "PointContact",

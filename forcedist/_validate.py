@@ -47,6 +47,12 @@ MAX_NESTING = 32
 """Deepest nesting of arrays and tables in a problem file."""
 MAX_NAME_CHARS = 1_000
 """Longest name of a contact, surface or problem."""
+MAX_MAGNITUDE = 1e30
+"""Largest ``|value|`` of a physical quantity in SI units (masses, lengths, forces,
+stiffnesses, friction coefficients ...): far beyond any physical problem, and small enough
+that a product of up to five input quantities (``m g |c - o|`` ...) stays below 1e150 and
+its square below 1e300, so that nothing formed downstream (wrenches, norms, scalings) can
+overflow.  Directions (normals, tangents) are exempt: they are normalised first."""
 
 
 # ----- scalars ------------------------------------------------------------------------
@@ -91,6 +97,9 @@ def number(
         raise InputError(field, "must be a number that fits a float", value) from None
     if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
         raise InputError(field, "must be finite" + (" (or inf)" if allow_inf else ""), value)
+    if math.isfinite(x) and abs(x) > MAX_MAGNITUDE:
+        raise LimitExceededError(field, f"must be at most {MAX_MAGNITUDE:g} in magnitude "
+                                 "(limit)", value)
     if minimum is not None and (x < minimum or (strict and x == minimum)):
         op = ">" if strict else ">="
         raise InputError(field, f"must be {op} {minimum}", value)
@@ -215,13 +224,27 @@ def _check_leaves(field: str, value: Any, want: str) -> None:
         stack.extend((x, depth + 1) for x in item)
 
 
-def vector(field: str, value: Any, size: int = 3) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape ``(size,)``."""
+def vector(field: str, value: Any, size: int = 3, *, bounded: bool = True) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape ``(size,)``.
+
+    ``bounded``: also refuse entries beyond :data:`MAX_MAGNITUDE` (directions are not).
+    """
     arr = real_array(field, value, f"{size} numbers")
     if arr.shape != (size,):
         raise InputError(field, f"must be {size} numbers, got shape {arr.shape}", value)
     if not np.all(np.isfinite(arr)):
         raise InputError(field, "must be finite", value)
+    if bounded:
+        magnitude(field, arr)
+    return arr
+
+
+def magnitude(field: str, arr: np.ndarray) -> np.ndarray:
+    """Refuse finite entries beyond :data:`MAX_MAGNITUDE` (``inf`` is left to the caller)."""
+    finite = arr[np.isfinite(arr)]
+    if finite.size and float(np.abs(finite).max()) > MAX_MAGNITUDE:
+        raise LimitExceededError(field, f"entries must be at most {MAX_MAGNITUDE:g} in "
+                                 "magnitude (limit)", arr)
     return arr
 
 
@@ -236,7 +259,7 @@ def matrix(field: str, value: Any, rows: int | None, cols: int,
         count(field, arr.shape[0], max_rows, "rows")
     if not np.all(np.isfinite(arr)):
         raise InputError(field, "must be finite", value)
-    return arr
+    return magnitude(field, arr)
 
 
 def normalized(v: np.ndarray) -> tuple[np.ndarray, float]:
@@ -258,7 +281,7 @@ def normalized(v: np.ndarray) -> tuple[np.ndarray, float]:
 
 def unit(field: str, value: Any) -> np.ndarray:
     """Return ``value`` normalised (any finite non-zero vector); zero is an error."""
-    arr = vector(field, value)
+    arr = vector(field, value, bounded=False)
     u, norm = normalized(arr)
     if norm == 0.0:
         raise InputError(field, "must be a non-zero vector", value)

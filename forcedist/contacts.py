@@ -143,7 +143,8 @@ class Contact:
         set_(self, "fn_max", v.number(f("fn_max"), self.fn_max, minimum=0.0, allow_inf=True))
         if self.fn_max < self.fn_min:
             raise InputError(f("fn_max"), f"must be >= fn_min = {self.fn_min}", self.fn_max)
-        tangent = None if self.tangent is None else v.vector(f("tangent"), self.tangent)
+        tangent = (None if self.tangent is None
+                   else v.vector(f("tangent"), self.tangent, bounded=False))
         set_(self, "tangent", tangent)
         try:
             set_(self, "frame", contact_frame(self.normal, tangent))

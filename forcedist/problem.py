@@ -117,6 +117,7 @@ class LinearForceConstraint:
         v.count("constraints.C", r, v.MAX_CONSTRAINT_ROWS, "rows")
         if not np.all(np.isfinite(C)):
             raise InputError("constraints.C", "must be finite", C)
+        v.magnitude("constraints.C", C)
         bounds = []
         for key, raw, bad in (("lower", self.lower, math.inf), ("upper", self.upper, -math.inf)):
             b = v.real_array(f"constraints.{key}", raw, f"{r} numbers").reshape(-1)
@@ -128,6 +129,7 @@ class LinearForceConstraint:
                                  raw)
             if np.any(b == bad):
                 raise InputError(f"constraints.{key}", f"must not be {bad}", raw)
+            v.magnitude(f"constraints.{key}", b)
             bounds.append(b)
         lo, hi = bounds
         if np.any(lo > hi):

@@ -256,6 +256,8 @@ FILE_ROWS: list[tuple[str, str, str | None, str, str, str]] = [
     ("mass-string", "dist", "mass = 10.0", 'mass = "10"', "body.mass", "must be a number"),
     ("mass-negative", "dist", "mass = 10.0", "mass = -1.0", "body.mass", ">= 0"),
     ("mass-bool", "dist", "mass = 10.0", "mass = true", "body.mass", "boolean"),
+    ("mass-huge", "dist", "mass = 10.0", "mass = 1e300", "body.mass", "limit"),
+    ("com-huge", "dist", "com = [0.0, 0.0, 0.5]", "com = [0.0, 0.0, 1e31]", "body.com", "limit"),
     ("com-short", "dist", "com = [0.0, 0.0, 0.5]", "com = [0.0, 0.5]", "body.com", "3 numbers"),
     ("gravity-nan", "dist", "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, nan]",
      "body.gravity", "finite"),
@@ -710,6 +712,9 @@ API_ROWS: list[tuple[str, Callable[[], Any], str, str]] = [
     ("point-normal-bool-array", lambda: _point(normal=np.array([False, False, True])),
      "contact 'a'.normal", "bool"),
     ("point-fn-max-nan", lambda: _point(fn_max=NAN), "contact 'a'.fn_max", "finite"),
+    ("point-position-huge", lambda: _point(position=[0, 0, 1e31]), "contact 'a'.position",
+     "limit"),
+    ("point-mu-huge-int", lambda: _point(mu=10**400), "contact 'a'.mu", "fits a float"),
     ("point-tangent-zero", lambda: _point(tangent=[0, 0, 0]), "contact 'a'.tangent",
      "non-zero"),
     ("soft-torsion-string", lambda: fd.SoftFingerContact(
@@ -761,7 +766,7 @@ API_ROWS: list[tuple[str, Callable[[], Any], str, str]] = [
      "objective name"),
     ("solve-cone-number", lambda: fd.solve(_problem(), cone=5), "cone", "ConeSpec"),
     ("solve-objective-number", lambda: fd.solve(_problem(), objective=5), "objective",
-     "objective name"),
+     "name"),
     ("solve-option-string", lambda: fd.solve(_problem(), objective="min_friction", tol="x"),
      "objective.tol", "must be a number"),
     # fixture

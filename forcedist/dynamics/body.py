@@ -163,12 +163,13 @@ class DynamicContact:
             raise InputError(f"{tag}.body_point_rate", "must be zero for a sticking contact", w)
         object.__setattr__(self, "body_point_rate", w)
         if self.slip_direction is not None:
-            u = v.vector(f"{tag}.slip_direction", self.slip_direction)
-            u = u - (u @ n) * n
-            if np.linalg.norm(u) < 1e-12:
+            u, _ = v.normalized(v.vector(f"{tag}.slip_direction", self.slip_direction,
+                                         bounded=False))
+            u, size = v.normalized(u - (u @ n) * n)
+            if size < 1e-12:
                 raise InputError(f"{tag}.slip_direction", "must have a tangent part",
                                  self.slip_direction)
-            object.__setattr__(self, "slip_direction", u / np.linalg.norm(u))
+            object.__setattr__(self, "slip_direction", u)
 
     @property
     def label(self) -> str:

@@ -92,7 +92,7 @@ class Terrain:
     def slope(cls, angle_deg: float, uphill: Sequence[float] = (1.0, 0.0, 0.0),
               mu: float = DEFAULT_MU, point: Sequence[float] | None = None) -> Terrain:
         """A plane rising at ``angle_deg`` along the horizontal direction ``uphill``."""
-        u = v.vector("uphill", uphill)
+        u = v.vector("uphill", uphill, bounded=False)
         u, size = v.normalized(u - u[2] * np.array([0.0, 0.0, 1.0]))
         if size == 0.0:
             raise InputError("uphill", "must have a horizontal part", uphill)
@@ -138,7 +138,7 @@ class FrameContact:
         set_(self, "name", v.name("name", self.name) if self.name != "" else self.frame)
         for key in ("normal", "tangent"):
             if getattr(self, key) is not None:
-                set_(self, key, v.vector(key, getattr(self, key)))
+                set_(self, key, v.vector(key, getattr(self, key), bounded=False))
         if self.mu is not None:
             set_(self, "mu", v.number("mu", self.mu, minimum=0.0))
         for key in ("priority", "weight", "fn_min"):
@@ -361,7 +361,7 @@ def _frame_contact(t: Mapping[str, Any], where: str) -> FrameContact:
     kw: dict[str, Any] = {}
     for key in ("normal", "tangent"):
         if key in t:
-            kw[key] = v.vector(f"{where}.{key}", t[key])
+            kw[key] = v.vector(f"{where}.{key}", t[key], bounded=False)
     for key in ("mu", "priority", "weight", "fn_min", "fn_max"):
         if key in t:
             kw[key] = v.number(f"{where}.{key}", t[key], allow_inf=key == "fn_max")
