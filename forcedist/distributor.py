@@ -81,6 +81,11 @@ class Distributor:
         solver: str | None = None,
         **options: Any,
     ) -> None:
+        if not isinstance(problem, DistributionProblem):
+            raise InputError("problem", "must be a DistributionProblem", problem)
+        for name, value in (("solver", solver), ("objective", objective)):
+            if value is not None and not isinstance(value, str):
+                raise InputError(name, "must be a name (a string)", value)
         self.problem = problem.with_objective(objective, **options).with_cone(cone)
         self.backend = get_backend(solver)
         self.objective = get_objective(self.problem.objective.name)

@@ -67,6 +67,9 @@ def solve(
     kind = getattr(problem, "kind", None)
     if kind is None:
         raise InputError("problem", "is not a forcedist problem", problem)
+    for name, value in (("solver", solver), ("objective", objective)):
+        if value is not None and not isinstance(value, str):
+            raise InputError(name, "must be a name (a string)", value)
     return _family_solver(kind)(problem, objective=objective, cone=cone, solver=solver, **options)
 
 

@@ -52,9 +52,9 @@ ROUNDOFF = 1e-5
 for each residual: a few hundred ulp of a sum of forces)."""
 ACTIVE_RTOL = 1e-6
 """Polish: a cone, bound or linear row whose slack is within ``ACTIVE_RTOL F`` is active."""
-POLISH_REACH = 1e-7
+POLISH_REACH = 1e-6
 """Polish moves a distribution by at most ``POLISH_REACH F`` (metric norm) [-]: it removes
-a solver's round-off, never replaces a wrong answer by another admissible one."""
+a solver's inaccuracy, never replaces a wrong answer by another admissible one."""
 
 
 # ----- scales ----------------------------------------------------------------------------
@@ -186,28 +186,31 @@ def _metric(layout: Layout) -> np.ndarray:
 
 def _project_atom(v: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec
                   ) -> np.ndarray:
-    """Projection of an atom's metric coordinates ``v = (ft1, ft2, fn[, m/gamma])`` [N] onto
-    its cone (Euclidean in ``v``, except the exact soft-finger cone: Euclidean in
-    ``(ft, mu m/gamma, fn)``)."""
+    """A point of an atom's cone near its metric coordinates ``v = (ft1, ft2, fn[, m/gamma])``
+    [N]: the Euclidean projection, except for the exact soft-finger cone (no closed form),
+    whose tangential part ``(ft, m)`` is shrunk radially onto it."""
     if mu <= 0.0:  # frictionless: only fn >= 0
         out = np.zeros_like(v)
         out[2] = max(v[2], 0.0)
         return out
     if spec.type == "exact" and math.isfinite(mu):
-        t = v[[0, 1]] if torsion is None else np.array([v[0], v[1], mu * v[3]])
-        r = float(np.linalg.norm(t))
         fn = float(v[2])
+        if torsion is not None:  # elliptic in v: shrink (ft, m) radially onto the cone
+            r = math.sqrt(v[0] ** 2 + v[1] ** 2 + (mu * v[3]) ** 2)
+            if r <= mu * fn:
+                return v.copy()
+            out = v * (max(mu * fn, 0.0) / r)
+            out[2] = max(fn, 0.0)
+            return out
+        r = math.hypot(v[0], v[1])
         if r <= mu * fn:
             return v.copy()
         if mu * r <= -fn:
             return np.zeros_like(v)
         sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
         ell = r * sa + fn * ca
-        t_new = t * (ell * sa / r)
-        out = np.empty_like(v)
-        out[0], out[1], out[2] = t_new[0], t_new[1], ell * ca
-        if torsion is not None:
-            out[3] = t_new[2] / mu
+        out = v * (ell * sa / r)
+        out[2] = ell * ca
         return out
     D = _metric_rows(mu, torsion, spec)
     if np.all(D @ v >= 0.0):
