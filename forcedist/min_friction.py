@@ -196,9 +196,10 @@ def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) 
     ``K_k(mu)*``, the multipliers be non-negative and the value exceed the rounding level
     of its terms; the level is then the least of the atoms' :func:`_dual_level` (the
     certificate proves every ``mu`` up to it).  With ``mu`` (the level the certificate was
-    searched at), the ``fn_max`` multiplier of a contact is first raised by the least
-    amount that puts its atoms' ``g_k`` into ``K(mu)*`` (a solver leaves ``g_k ~ 1e-13``
-    just outside), as long as half the value remains: a valid certificate too.
+    searched at), a contact's ``fn_min`` multiplier is first lowered and then its ``fn_max``
+    multiplier raised by the least amounts that put its atoms' ``g_k`` into ``K(mu)*`` (a
+    solver leaves ``g_k ~ 1e-13`` just outside), as long as half the value remains: a
+    valid certificate too.
     """
     mults = (cert.lower, cert.upper, cert.linear_lower, cert.linear_upper)
     if any(np.any(~np.isfinite(m)) or np.any(m < 0) for m in mults):
@@ -208,16 +209,21 @@ def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) 
         return -math.inf
     if mu is not None and math.isfinite(mu):
         gs = _dual_vectors(layout, cert)
-        raise_by = np.zeros(layout.n)
+        deficit = np.zeros(layout.n)
         for k, a in enumerate(layout.atoms):
-            ci = layout.atom_contact[k]
-            if math.isfinite(layout.contacts[ci].fn_max):
-                need = _normal_needed(gs[k], a.torsion, layout, mu) - float(gs[k][2])
-                raise_by[ci] = max(raise_by[ci], need)
-        cost = sum(d * c.fn_max for d, c in zip(raise_by, layout.contacts, strict=True)
-                   if d > 0)
-        if 0.0 < cost < 0.5 * value:
-            cert = dataclasses.replace(cert, upper=cert.upper + np.maximum(raise_by, 0.0))
+            need = _normal_needed(gs[k], a.torsion, layout, mu) - float(gs[k][2])
+            deficit[layout.atom_contact[k]] = max(deficit[layout.atom_contact[k]], need)
+        # a contact's g_n rises by lowering its fn_min multiplier (cost fn_min each) and
+        # then by raising its fn_max multiplier (cost fn_max each)
+        cut = np.minimum(np.maximum(deficit, 0.0), cert.lower)
+        rest = np.maximum(deficit, 0.0) - cut
+        fn_max = np.array([c.fn_max for c in layout.contacts])
+        fn_min = np.array([c.fn_min for c in layout.contacts])
+        fixable = bool(np.all((rest <= 0.0) | np.isfinite(fn_max)))
+        cost = float(cut @ fn_min) + float(rest @ np.where(np.isfinite(fn_max), fn_max, 0.0))
+        if fixable and 0.0 < cost < 0.5 * value:
+            cert = dataclasses.replace(cert, lower=cert.lower - cut,
+                                       upper=cert.upper + np.where(rest > 0.0, rest, 0.0))
             value, terms = _value_terms(layout, cert)
             if not value > 1e-12 * terms:
                 return -math.inf
@@ -243,7 +249,8 @@ def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) 
 
 
 ROUNDING_G = 1e-9
-"""A certificate's ``g_k`` below this fraction of the largest is at rounding level."""
+"""A certificate's ``g_k`` below this fraction of the largest may be taken as zero (its
+defect then limits the proof to bounded forces, see ``FORCE_BOUND``)."""
 FORCE_BOUND = 1e6
 """Such atoms are accepted when the certificate still excludes every distribution whose
 atom forces stay below this multiple of the load."""
@@ -647,33 +654,38 @@ class _Search:
     # ----- answers -----------------------------------------------------------------------
     def _finish(self) -> Outcome:
         """The answer at a closed bracket: the least-norm distribution at ``mu_required =
-        hi (1 + MU_SLACK)`` (unless the infimum is not attained)."""
+        hi (1 + MU_SLACK)`` (then ``10 MU_SLACK``), unless the infimum is not attained."""
         hi = self.hi
         if not self.nested and self._not_attained():
             return self._approached()
-        mu_f = hi * (1.0 + MU_SLACK) if hi > 0.0 else 0.0
-        best: tuple[float, np.ndarray] | None = None
-        for near in (None, self.x_hi):
-            raw = self.least_norm(mu_f, near)
-            if raw.claimed != "optimal" or raw.x is None:
-                continue
-            bad = self._violation(raw.x, mu_f)
-            if bad <= FEAS_TOL:
-                return self._answer(mu_f, raw.x)
-            if best is None or bad < best[0]:
-                best = (bad, raw.x)
-        if best is not None and best[0] <= HANDOFF_TOL:
-            # the sliver F(mu_required) defeats full accuracy: the verification gate
-            # polishes this least-norm answer or reports it inaccurate
-            out = self._answer(mu_f, best[1])
-            out.message = (f"least-norm solve at reduced accuracy (violation {best[0]:.1e} of "
-                           "the load) handed to the verification gate")
-            return out
-        # the least-norm solve failed: the bracket's own distribution is still an answer
+        best: tuple[float, float, np.ndarray] | None = None
+        for slack in (MU_SLACK, 10.0 * MU_SLACK):
+            mu_f = hi * (1.0 + slack) if hi > 0.0 else 0.0
+            for near in (None, self.x_hi):
+                raw = self.least_norm(mu_f, near)
+                if raw.claimed != "optimal" or raw.x is None:
+                    continue
+                bad = self._violation(raw.x, mu_f)
+                if bad <= FEAS_TOL:
+                    return self._answer(mu_f, raw.x)
+                if best is None or bad < best[0]:
+                    best = (bad, mu_f, raw.x)
+            if hi == 0.0:
+                break
+        # the least-norm solves stayed inaccurate: the bracket's own (checked)
+        # distribution is still an answer, though not the least-norm one
         if self.x_hi is not None and self._violation(self.x_hi, hi) <= FEAS_TOL:
             out = self._answer(hi, self.x_hi)
-            out.message = "the least-norm solve at mu_required failed; forces not least-norm"
+            out.message = (f"the least-norm solve at mu_required stayed inaccurate (violation "
+                           f"{best[0] if best else math.inf:.1e} of the load): the forces "
+                           "are the bracket's distribution, not the least-norm one")
             out.values["least_norm"] = False
+            return out
+        if best is not None and best[0] <= HANDOFF_TOL:
+            # the verification gate polishes this least-norm answer or reports it inaccurate
+            out = self._answer(best[1], best[2])
+            out.message = (f"least-norm solve at reduced accuracy (violation {best[0]:.1e} of "
+                           "the load) handed to the verification gate")
             return out
         return self._undecided(hi)
 
