@@ -12,7 +12,7 @@ import importlib
 import importlib.util
 from dataclasses import dataclass
 
-from ..errors import SolverNotAvailableError, UnknownNameError
+from ..errors import InputError, SolverNotAvailableError, UnknownNameError
 from .base import Backend, PersistentSolver, RawResult
 
 
@@ -43,6 +43,9 @@ def available_backends() -> list[str]:
 
 def get_backend(name: str | None = None) -> Backend:
     """The backend for ``name`` (``None``: the default), e.g. ``"cvxpy:SCS"``."""
+    if name is not None and not isinstance(name, str):
+        raise InputError("solver", "must be a string such as 'clarabel' or 'cvxpy:SCS'", name,
+                         list(REGISTRY))
     spec = name or DEFAULT
     base, _, option = spec.partition(":")
     entry = REGISTRY.get(base)

@@ -80,8 +80,9 @@ class Backend(abc.ABC):
         can take ``program`` (its cones and objective); called before every solve."""
         reason = self.accepts(program)
         if reason is not None:
-            raise UnsupportedProblemError(self.label,
-                                          reason + " (use --cone pyramid or another solver)")
+            conic = any(c.kind in ("soc", "pow3") for c in program.cones)
+            hint = " (use --cone pyramid or another solver)" if conic else " (use another solver)"
+            raise UnsupportedProblemError(self.label, reason + hint)
 
     def solve(self, program: ConicProgram) -> RawResult:
         """Solve ``program``, equilibrated first (:mod:`forcedist.scaling`); the result is
