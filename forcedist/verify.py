@@ -58,6 +58,59 @@ a solver's inaccuracy, never replaces a wrong answer by another admissible one."
 
 
 # ----- scales ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Static:
+    """What the gate reads from a layout's contacts and constraints (not from its load),
+    kept on the layout: ``Layout.with_wrench`` copies share it."""
+
+    contacts: tuple
+    constraints: tuple
+    length: float
+    implied: float  # largest force implied by fn_min and linear rows excluding 0 [N]
+    top: float  # largest finite fn_max [N] (0 if none)
+    metric: np.ndarray
+    soft: np.ndarray
+    rows: tuple[np.ndarray, np.ndarray, np.ndarray]
+    row_norms: np.ndarray
+
+
+def _static(layout: Layout) -> _Static:
+    st = layout.__dict__.get("_gate_static")
+    if (st is not None and st.contacts is layout.contacts
+            and st.constraints is layout.problem.constraints):
+        return st
+    st = _Static(layout.contacts, layout.problem.constraints, _spread(layout),
+                 _implied_force(layout),
+                 max((float(c.fn_max) for c in layout.contacts
+                      if math.isfinite(c.fn_max) and c.fn_max > 0), default=0.0),
+                 _metric(layout), np.array([a.torsion is not None for a in layout.atoms],
+                                           dtype=bool),
+                 _bound_rows(layout), _force_row_norms(layout))
+    layout.__dict__["_gate_static"] = st
+    return st
+
+
+def _spread(layout: Layout) -> float:
+    if not layout.atoms:
+        return 1.0
+    pts = np.array([a.position for a in layout.atoms]) - layout.reference_point
+    spread = float(np.max(np.linalg.norm(pts, axis=1)))
+    gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
+    spread = max(spread, float(gamma))
+    return spread if math.isfinite(spread) and spread > 0.0 else 1.0
+
+
+def _implied_force(layout: Layout) -> float:
+    best = max((float(c.fn_min) for c in layout.contacts), default=0.0)
+    for con in layout.problem.constraints:
+        norms = np.linalg.norm(con.C, axis=1)
+        gap = np.maximum(np.maximum(con.lower, 0.0), np.maximum(-con.upper, 0.0))
+        use = (norms > 0.0) & np.isfinite(gap) & (gap > 0.0)
+        if use.any():
+            best = max(best, float(np.max(gap[use] / norms[use])))
+    return best
+
+
 def length_scale(layout: Layout) -> float:
     """Contact spread ``L`` about the reference point [m].
 
@@ -66,13 +119,7 @@ def length_scale(layout: Layout) -> float:
     ``o`` and none has torsion, the contacts cannot produce a moment at all and any length
     serves: 1 m is returned.
     """
-    if not layout.atoms:
-        return 1.0
-    pts = np.array([a.position for a in layout.atoms]) - layout.reference_point
-    spread = float(np.max(np.linalg.norm(pts, axis=1)))
-    gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
-    spread = max(spread, float(gamma))
-    return spread if math.isfinite(spread) and spread > 0.0 else 1.0
+    return _static(layout).length
 
 
 def load_scale(layout: Layout, length: float | None = None) -> float:
@@ -85,21 +132,14 @@ def load_scale(layout: Layout, length: float | None = None) -> float:
     finite ``fn_max`` is used, the only force the problem still names; with none of those
     either, 1 N (the thresholds must be positive, and any value is then as good).
     """
+    st = _static(layout)
     w = np.asarray(layout.w, dtype=float)
-    L = length_scale(layout) if length is None else length
-    best = max(float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:])) / L)
-    for c in layout.contacts:
-        best = max(best, float(c.fn_min))
-    for con in layout.problem.constraints:
-        norms = np.linalg.norm(con.C, axis=1)
-        gap = np.maximum(np.maximum(con.lower, 0.0), np.maximum(-con.upper, 0.0))
-        use = (norms > 0.0) & np.isfinite(gap) & (gap > 0.0)
-        if use.any():
-            best = max(best, float(np.max(gap[use] / norms[use])))
+    L = st.length if length is None else length
+    best = max(math.sqrt(float(w[:3] @ w[:3])), math.sqrt(float(w[3:] @ w[3:])) / L,
+               st.implied)
     if math.isfinite(best) and best > 0.0:
         return best
-    tops = [float(c.fn_max) for c in layout.contacts if math.isfinite(c.fn_max) and c.fn_max > 0]
-    return max(tops) if tops else 1.0
+    return st.top if st.top > 0.0 else 1.0
 
 
 # ----- the check -------------------------------------------------------------------------
@@ -255,10 +295,11 @@ def cone_distances(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = N
     ``|m|/gamma <= fn`` and the combined cone in ``(f_t, mu m/gamma, fn)`` (each zero
     exactly inside the cone; the cone itself has no closed-form projection).
     """
-    v = _metric(layout) * np.asarray(x, dtype=float)[: layout.nx]
+    st = _static(layout)
+    v = st.metric * np.asarray(x, dtype=float)[: layout.nx]
     off = np.asarray(layout.offsets)
     mu = np.asarray(atom_mus(layout, cone_mu), dtype=float)
-    soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
+    soft = st.soft
     ft = np.hypot(v[off], v[off + 1])
     fn = v[off + 2]
     m = np.where(soft, v[np.minimum(off + 3, layout.nx - 1)], 0.0)
@@ -305,15 +346,16 @@ def admissibility(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = No
     ``mu_required`` for every contact of a ``min_friction`` answer.
     """
     x = np.asarray(x, dtype=float)[: layout.nx]
-    L = length_scale(layout)
+    st = _static(layout)
+    L = st.length
     F0 = load_scale(layout, L)
-    v = _metric(layout) * x
+    v = st.metric * x
     atom_norms = np.sqrt(np.add.reduceat(v * v, layout.offsets)) if v.size else np.zeros(0)
     F = max(F0, ROUNDOFF * float(np.max(atom_norms, initial=0.0)))
     r = layout.G @ x + layout.w
     fr, mr = float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:]))
     cone = float(np.max(cone_distances(layout, x, cone_mu), initial=0.0))
-    M, lo, hi = _bound_rows(layout)
+    M, lo, hi = st.rows
     val = M @ x
     n = layout.n
     excess = np.maximum(np.maximum(lo - val, val - hi), 0.0)
@@ -322,7 +364,7 @@ def admissibility(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = No
     with np.errstate(invalid="ignore"):
         size = np.maximum(np.where(np.isfinite(lo), np.abs(lo), 0.0),
                           np.where(np.isfinite(hi), np.abs(hi), 0.0))
-    row_scale = np.concatenate([np.full(n, F), F * _force_row_norms(layout)])
+    row_scale = np.concatenate([np.full(n, F), F * st.row_norms])
     rel = excess / np.maximum(np.maximum(row_scale, size), 1e-300)
     ratios = {"force": fr / F, "moment": mr / (L * F), "cone": cone / F,
               "bounds": float(np.max(rel[:n], initial=0.0)),
@@ -356,7 +398,7 @@ def polish(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = None,
     x0 = np.array(x[: layout.nx], dtype=float)
     if not np.all(np.isfinite(x0)):
         return x0
-    s = _metric(layout)
+    s = _static(layout).metric
     out = _polish(layout, x0, cone_mu, iterations, s)
     reach = POLISH_REACH * load_scale(layout)
     return out if float(np.linalg.norm(s * (out - x0))) <= reach else x0
@@ -367,7 +409,7 @@ def _polish(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None, iteration
     mus = atom_mus(layout, cone_mu)
     F = load_scale(layout)
     L = length_scale(layout)
-    M, lo, hi = _bound_rows(layout)
+    M, lo, hi = _static(layout).rows
     for _ in range(iterations):
         v = s * x
         act = ACTIVE_RTOL * max(F, ROUNDOFF * float(np.abs(v).max(initial=0.0)))
