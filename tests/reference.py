@@ -475,45 +475,52 @@ class Reference:
     def contact_force(self, i: int):
         return sum(self.f[k] for k, a in enumerate(self.geo.atoms) if a.contact == i)
 
-    def cone(self, k: int, c, s, q, t) -> list:
-        """Atom ``k`` shifted by ``t`` along its normal in the cone ``(cos, sin) = (c, s)``.
+    def cone(self, k: int, kt, kq, t) -> list:
+        """Atom ``k`` shifted by ``t`` along its normal in a friction cone.
 
-        ``q``: torsion coefficient of a soft finger (see module doc of the reference).
-        ``c``, ``s``, ``q`` may be cvxpy parameters (non-negative) or floats.
+        The cone of friction ``mu_s`` is written in the well-conditioned inverse form
+        ``||[kt f_t, kq tau]|| <= fn - t`` with ``kt = 1 / mu_s`` (0: the half-space) and,
+        for a soft finger, ``kq`` the torsion coefficient (``1``: torsion radius gamma;
+        ``mu / mu_s``: max_margin's opened cone, radius ``gamma mu_s / mu``); pyramids:
+        ``kt c_j·f_t <= r (fn - t)`` (point), ``kt c_j·f_t + r kq |tau| <= r (fn - t)``
+        (inner soft finger), ``kt c_j·f_t <= fn - t`` and ``kq |tau| <= fn - t`` (outer).
+        ``kt = None`` is the closed cone (``f_t = 0``, ``tau = 0``).  ``kt`` and ``kq`` may
+        be non-negative cvxpy parameters.
         """
         g = self.geo
         a = g.atoms[k]
         fn = self.fn(k) - t
         ft = self.ft(k)
         out = [fn >= 0]
+        if kt is None:
+            return [*out, ft == 0, self.tau[k] == 0]
+        if a.gamma is not None:
+            # |m| <= gamma fn: implied by every soft-finger cone below, and their limit as
+            # the cone opens to the half-space (kt = 0)
+            out.append(cp.abs(self.tau[k]) <= fn)
         if g.cone_type == "exact":
             if a.gamma is None:
-                out.append(cp.norm(cp.multiply(c, ft)) <= cp.multiply(s, fn))
+                out.append(cp.norm(cp.multiply(kt, ft)) <= fn)
             else:
-                tq = cp.reshape(cp.multiply(q, self.tau[k]), (1,), order="C")
-                out.append(cp.norm(cp.hstack([cp.multiply(c, ft), tq])) <= cp.multiply(s, fn))
+                tq = cp.reshape(cp.multiply(kq, self.tau[k]), (1,), order="C")
+                out.append(cp.norm(cp.hstack([cp.multiply(kt, ft), tq])) <= fn)
             return out
-        dirs = g.facet_dirs()
+        proj = g.facet_dirs() @ ft
         r = g.reach()
-        proj = dirs @ ft
         if a.gamma is None:
-            out.append(cp.multiply(c, proj) <= cp.multiply(s * r, fn))
+            out.append(cp.multiply(kt, proj) <= r * fn)
         elif g.approximation == "outer":
-            out.append(cp.multiply(c, proj) <= cp.multiply(s, fn))
-            out.append(cp.abs(cp.multiply(q, self.tau[k])) <= cp.multiply(s, fn))
+            out.append(cp.multiply(kt, proj) <= fn)
+            out.append(cp.abs(cp.multiply(kq, self.tau[k])) <= fn)
         else:
-            out.append(cp.multiply(c, proj) + r * cp.abs(cp.multiply(q, self.tau[k]))
-                       <= cp.multiply(s * r, fn))
+            out.append(cp.multiply(kt, proj) + r * cp.abs(cp.multiply(kq, self.tau[k]))
+                       <= r * fn)
         return out
 
     def own_cones(self, t=0.0) -> list:
         out = []
         for k, a in enumerate(self.geo.atoms):
-            if a.mu <= 0:
-                out += [self.fn(k) - t >= 0, self.ft(k) == 0, self.tau[k] == 0]
-                continue
-            al = math.atan(a.mu)
-            out += self.cone(k, math.cos(al), math.sin(al), math.sin(al), t)
+            out += self.cone(k, None if a.mu <= 0 else 1.0 / a.mu, 1.0, t)
         return out
 
     def bounds(self, t=0.0) -> list:
@@ -626,31 +633,36 @@ class Reference:
         return "optimal", peak * g.F, (self.forces_newton() if st2 == "optimal" else None)
 
     # -- parametric level searches (bisection, one compiled program each) --
-    def _level_program(self, kind: str):
-        """max t over cones of per-atom angle parameters (c, s, q), for bisection."""
-        g = self.geo
-        m = len(g.atoms)
-        c = cp.Parameter(m, nonneg=True)
-        s = cp.Parameter(m, nonneg=True)
-        q = cp.Parameter(m, nonneg=True)
+    def _level_program(self):
+        """max t over the cones of per-atom parameters (kt, kq), for the bisections."""
+        m = len(self.geo.atoms)
+        kt = cp.Parameter(m, nonneg=True)
+        kq = cp.Parameter(m, nonneg=True)
         t = cp.Variable()
         cons = []
         for k in range(m):
-            cons += self.cone(k, c[k], s[k], q[k], t)
+            cons += self.cone(k, kt[k], kq[k], t)
         cons += [*self.bounds(t), t <= 1, t >= -1]
         prob = cp.Problem(cp.Maximize(t), cons + self._eq + self.cons_fixed)
-        return prob, c, s, q, t
+        return prob, kt, kq, t
 
-    def _least_norm_at(self, angles: np.ndarray, qs: np.ndarray) -> np.ndarray | None:
+    def _least_norm_in(self, kts, kqs) -> np.ndarray | None:
         cons = []
-        for k, (b, qq) in enumerate(zip(angles, qs, strict=True)):
-            cons += self.cone(k, math.cos(b), math.sin(b), qq, 0.0)
+        for k, (a, b) in enumerate(zip(kts, kqs, strict=True)):
+            cons += self.cone(k, a, b, 0.0)
         st, _ = self.solve(cp.Minimize(self.norm_objective()), cons + self.bounds())
         return self.forces_newton() if st == "optimal" else None
 
-    def _bisect(self, prob, params, setter, lo: float, hi: float, tol: float):
-        """Largest level with max-t >= 0 (setter(level) sets parameters); returns lo, hi."""
-        t = params[-1]
+    def _closed_margin(self, kts, kqs) -> float:
+        """max-t with some cones closed (``kt`` None), non-parametric; nan if undecided."""
+        _, delta = self.feasibility_margin(
+            lambda t: [c for k, (a, b) in enumerate(zip(kts, kqs, strict=True))
+                       for c in self.cone(k, a, b, t)])
+        return delta
+
+    @staticmethod
+    def _bisect(prob, t, setter, lo: float, hi: float, tol: float):
+        """Largest level with max-t >= 0 (``setter(level)`` sets the parameters): (lo, hi)."""
 
         def feasible(level: float) -> bool | None:
             setter(level)
@@ -676,7 +688,7 @@ class Reference:
         return lo, hi
 
     def max_margin(self, tol: float = 1e-10) -> tuple[str, float, np.ndarray | None]:
-        """Hong–Cipra level s* (weighted priorities), bisection; least norm at s* - 1e-9/p."""
+        """Hong–Cipra level s* (weighted priorities), bisection; least norm just below s*."""
         g = self.geo
         st, delta = self.feasibility_margin()
         if st != "optimal" or delta < 0:
@@ -685,64 +697,61 @@ class Reference:
         al = np.array([math.atan(a.mu) for a in g.atoms])
         mus = np.array([a.mu for a in g.atoms])
         s_max = float(np.min(al / pr))
-        prob, c, s, q, t = self._level_program("margin")
+        prob, kt, kq, t = self._level_program()
 
-        def angles(level: float) -> np.ndarray:
-            return np.clip(al - pr * level, 0.0, math.pi / 2)
+        def params(level: float):
+            """(kt, kq) per atom at a level; kt None where the cone is closed."""
+            b = np.clip(al - pr * level, 0.0, math.pi / 2)
+            tb = np.tan(b)
+            kts = [None if x <= 0 else 1.0 / x for x in tb]
+            kqs = [0.0 if x <= 0 else mu / x for x, mu in zip(tb, mus, strict=True)]
+            return kts, kqs
 
         def setter(level: float) -> None:
-            b = angles(level)
-            c.value, s.value = np.cos(b), np.sin(b)
-            q.value = np.cos(b) * mus
+            kts, kqs = params(level)
+            kt.value = np.array([1e15 if x is None else min(x, 1e15) for x in kts])
+            kq.value = np.array([min(x, 1e15) for x in kqs])
 
-        out = self._bisect(prob, (c, s, q, t), setter, 0.0, s_max, tol)
+        out = self._bisect(prob, t, setter, 0.0, s_max, tol)
         if out is None:
             return "error", math.nan, None
         lo = out[0]
-        setter(s_max)
-        prob.solve(**SOLVER_OPTS)
-        if prob.status == cp.OPTIMAL and float(t.value) >= -1e-12:
+        if self._closed_margin(*params(s_max)) >= -1e-12:
             lo = s_max
+
         def least_norm(gap: float) -> np.ndarray | None:
-            b = angles(max(lo - gap / max(1.0, float(pr.max())), 0.0))
-            return self._least_norm_at(b, np.cos(b) * mus)
+            return self._least_norm_in(*params(max(lo - gap / max(1.0, float(pr.max())), 0.0)))
 
         return "optimal", lo, self._approach(least_norm, (1e-9, 1e-8, 1e-7))
 
     def min_friction(self, tol: float = 1e-12) -> tuple[str, float, float, np.ndarray | None]:
         """Least common mu (bisection on its angle); returns status, mu_lo, mu_hi, forces.
 
-        Forces are the least-norm distribution at the upper end of the bracket.
+        Forces are the least-norm distribution just above the upper end of the bracket.
         """
-        g = self.geo
-        m = len(g.atoms)
-        prob, c, s, q, t = self._level_program("friction")
+        m = len(self.geo.atoms)
+        prob, kt, kq, t = self._level_program()
+        kq.value = np.ones(m)
 
-        def setter(a: float) -> None:
-            c.value, s.value = np.full(m, math.cos(a)), np.full(m, math.sin(a))
-            q.value = np.full(m, math.sin(a))
+        def setter(a: float) -> None:  # common friction tan(a)
+            kt.value = np.full(m, min(1.0 / math.tan(a), 1e15) if a < math.pi / 2 else 0.0)
 
         # feasible for a large enough mu at all?  (half-space cones)
         setter(math.pi / 2)
         prob.solve(**SOLVER_OPTS)
         if prob.status == cp.INFEASIBLE or (prob.status == cp.OPTIMAL and float(t.value) < 0):
             return "infeasible", math.nan, math.nan, None
-        # as a function of the negated angle, feasibility is a lower set: bisect on -a
-        def neg(level: float) -> None:
-            setter(-level)
-
-        out = self._bisect(prob, (c, s, q, t), neg, -math.pi / 2, 0.0, tol)
+        if self._closed_margin([None] * m, [0.0] * m) >= -1e-12:
+            return "optimal", 0.0, 0.0, self._least_norm_in([None] * m, [0.0] * m)
+        # feasibility is a lower set of the negated angle: bisect on -a
+        out = self._bisect(prob, t, lambda level: setter(-level), -math.pi / 2, -1e-300, tol)
         if out is None:
             return "error", math.nan, math.nan, None
-        lo, hi = out  # -a_hi <= ... : feasible at -lo... (lo feasible)
-        a_hi, a_lo = -lo, -hi
-        setter(0.0)
-        prob.solve(**SOLVER_OPTS)
-        if prob.status == cp.OPTIMAL and float(t.value) >= -1e-12:
-            a_hi = a_lo = 0.0
+        a_hi, a_lo = -out[0], -out[1]
+
         def least_norm(gap: float) -> np.ndarray | None:
-            b = np.full(m, min(math.atan(math.tan(a_hi) * (1 + gap)) + gap, math.pi / 2))
-            return self._least_norm_at(b, np.sin(b))
+            mu = math.tan(min(a_hi * (1 + gap) + gap, math.pi / 2))
+            return self._least_norm_in([1.0 / mu] * m, [1.0] * m)
 
         forces = self._approach(least_norm, (1e-10, 1e-9, 1e-8))
         return "optimal", math.tan(a_lo), math.tan(a_hi), forces
