@@ -3,7 +3,7 @@
 Each validator takes the dotted ``field`` name so that the
 :class:`~forcedist.errors.InputError` it raises names the offending field.
 
-The rules (docs/design.md §Input rules and limits):
+The rules (docs/design.md §Input rules):
 
 - a number is an ``int`` or a ``float`` (numpy integers and floats included), never a
   string and never a boolean (``bool`` is an ``int`` subclass in Python, and is refused

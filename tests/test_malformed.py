@@ -1,4 +1,4 @@
-"""Malformed input of every family is refused cleanly (docs/design.md §Input rules and limits).
+"""Malformed input of every family is refused cleanly (docs/design.md §Input rules).
 
 File rows: the command line exits 2 with one line on stderr that names the field, no
 traceback, and nothing is written next to the problem file; ``load_problem`` raises a
