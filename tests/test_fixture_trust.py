@@ -431,3 +431,29 @@ def test_random_fixtures_every_optimal_verifies_and_every_infeasible_is_proved(p
         if sol.violation is not None:
             assert not sol.violation.passed
     assert load_scale(p) == pytest.approx(scales(p)[0], rel=1e-12)
+
+
+@pytest.mark.parametrize(("key", "factor"), [("kn", 1e-300), ("kt", 1e-300),
+                                             ("position", 1e-150), ("clamp_force", 1e-300)])
+def test_extreme_but_finite_values_give_a_status_never_a_foreign_exception(key, factor):
+    # regression: far-off candidates overflowed Python floats (OverflowError) and a
+    # degenerate Jacobian stopped the polish (LinAlgError)
+    p = load("fixture_321")
+    contacts = []
+    for c in p.contacts:
+        if key == "position":
+            contacts.append(replace(c, position=c.position * factor))
+        elif getattr(c, key) is not None:
+            contacts.append(replace(c, **{key: getattr(c, key) * factor}))
+        else:
+            contacts.append(c)
+    p = p.replace(contacts=tuple(contacts))
+    if key == "position":
+        p = p.replace(workpiece=Workpiece(mass=p.workpiece.mass, com=p.workpiece.com * factor),
+                      loads=(Load(p.loads[0].force, [0, 0, 0], p.loads[0].point * factor),))
+    sol = forcedist.solve(p)
+    assert sol.status in ("optimal", "infeasible", "inaccurate")
+    if sol.status == "optimal":
+        assert_verified(p, sol)
+    elif sol.status == "inaccurate":
+        assert sol.message.startswith("undecided") and sol.extra["held"] is None
