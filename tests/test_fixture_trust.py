@@ -245,6 +245,9 @@ def test_gate_refuses_reported_forces_or_states_that_the_laws_do_not_give():
     wrong[2] = "slip"
     v = verify(p, q, sol.forces, wrong)
     assert not v.ok and v.bad_states and v.bad_states[0].startswith("L3")
+    assert not verify(p, q * np.nan, sol.forces, states).ok
+    huge = verify(p, q * 1e200, sol.forces, states)  # inf law forces: a failure, no raise
+    assert not huge.ok
 
 
 def test_polish_recovers_a_refused_answer_to_the_same_forces():
