@@ -460,3 +460,186 @@ def test_extreme_but_finite_values_give_a_status_never_a_foreign_exception(key, 
         assert_verified(p, sol)
     elif sol.status == "inaccurate":
         assert sol.message.startswith("undecided") and sol.extra["held"] is None
+
+
+def test_energy_check_agrees_where_direct_clarabel_stalls(tmp_path):
+    # regression: on this random fixture the direct Clarabel route ends AlmostSolved with
+    # forces 2.9e-6 off; the check then re-solves the program through cvxpy and agrees
+    path = tmp_path / "stall.toml"
+    path.write_text(STALL_TOML)
+    p = forcedist.load_problem(path)
+    sol = forcedist.solve(p, check=True)
+    check = sol.extra["convex_check"]
+    assert sol.status == "optimal" and check["ran"] and check["agreed"], check
+    assert check["max_relative_difference"] <= AGREE_TOL
+    assert_verified(p, sol)
+
+
+STALL_TOML = """\
+kind = "fixture"
+
+[workpiece]
+mass = 0.10881974133075978
+com = [
+    3.196075883947222,
+    1.4517562002468125,
+    1.06587316861627,
+]
+gravity = [
+    0.0,
+    0.0,
+    -9.81,
+]
+
+[[contacts]]
+name = "B0"
+role = "locator"
+position = [
+    1.42230097982e-312,
+    0.28247694537641993,
+    0.0,
+]
+normal = [
+    0.0,
+    0.0,
+    1.0,
+]
+mu = 0.25
+kn = 2407794.720199299
+kt = 5230.759516210331
+
+[[contacts]]
+name = "B1"
+role = "locator"
+position = [
+    4.694914522563782,
+    0.0851309212450643,
+    0.0,
+]
+normal = [
+    0.0,
+    0.0,
+    1.0,
+]
+mu = 0.5
+kn = 2407794.720199299
+kt = 235.37490023776593
+
+[[contacts]]
+name = "B2"
+role = "locator"
+position = [
+    3.2036842445012637,
+    2.089579657675894,
+    0.0,
+]
+normal = [
+    0.0,
+    0.0,
+    1.0,
+]
+mu = 0.25
+kn = 3070139.021068497
+kt = 270.7588565444043
+preload = 2.5743753083282008e-06
+
+[[contacts]]
+name = "S0"
+role = "locator"
+position = [
+    0.14958469643551717,
+    0.0,
+    0.8431667793993461,
+]
+normal = [
+    0.0,
+    1.0,
+    0.0,
+]
+mu = 0.5
+kn = 2011222.9391363326
+kt = 155.81851479745148
+
+[[contacts]]
+name = "S1"
+role = "locator"
+position = [
+    5.74917585016179,
+    0.0,
+    0.46123449162858776,
+]
+normal = [
+    0.0,
+    1.0,
+    0.0,
+]
+mu = 0.0
+kn = 560147.5031346561
+kt = 0.0
+
+[[contacts]]
+name = "E"
+role = "locator"
+position = [
+    0.0,
+    2.2679777593395705,
+    0.9844660210225064,
+]
+normal = [
+    1.0,
+    0.0,
+    0.0,
+]
+mu = 0.5
+kn = 7278047.932806504
+kt = 339.5011836112038
+preload = 9.050256658847581e-06
+
+[[contacts]]
+name = "C1"
+role = "clamp"
+position = [
+    2.8703454988106136,
+    1.3539660376735319,
+    2.13174633723254,
+]
+normal = [
+    0.0,
+    0.0,
+    -1.0,
+]
+mu = 0.5
+kn = 5599546.375282803
+kt = 111.16990141360712
+clamp_force = 22.88420489684574
+
+[[contacts]]
+name = "C2"
+role = "clamp"
+position = [
+    3.403624504343398,
+    2.903512400493625,
+    1.0264418278620118,
+]
+normal = [
+    0.0,
+    -1.0,
+    0.0,
+]
+mu = 0.0
+kn = 709097.277303163
+kt = 0.0
+clamp_force = 16.528248528335485
+
+[[loads]]
+force = [
+    -3.4157538860646888,
+    -3.153293860215879,
+    0.18290731533905824,
+]
+point = [
+    4.0042572933246126,
+    1.2387081087139775,
+    2.13174633723254,
+]
+"""
