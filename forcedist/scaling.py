@@ -25,11 +25,14 @@ import scipy.sparse as sp
 
 from .conic import ConicProgram
 
-RUIZ_PASSES = 8
+RUIZ_PASSES = 3
 """Ruiz passes over rows and columns (each halves the log-spread of the norms)."""
 
 FACTOR_LIMITS = (1e-8, 1e8)
 """Bounds of every diagonal factor of ``D`` and ``E``."""
+
+BETA_LIMITS = (1e-150, 1e150)
+"""Bounds of ``β``, so that ``β²`` stays a finite float whatever the input."""
 
 
 def _block_ids(program: ConicProgram) -> np.ndarray:
@@ -58,16 +61,65 @@ def _zero_rows(program: ConicProgram) -> np.ndarray:
     return mask
 
 
-def _colmax(M: sp.csc_matrix) -> np.ndarray:
-    A = abs(M).tocsc()
-    out = np.zeros(M.shape[1])
-    nz = np.diff(A.indptr) > 0
-    out[nz] = np.maximum.reduceat(A.data, A.indptr[:-1][nz]) if A.nnz else 0.0
-    return out
+@dataclass(frozen=True)
+class _Entries:
+    """The absolute stored nonzeros of a sparse matrix (column-major) with the groupings
+    that make its row and column maxima one ``reduceat`` each."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    values: np.ndarray
+    col_keys: np.ndarray
+    col_starts: np.ndarray
+    by_row: np.ndarray
+    row_keys: np.ndarray
+    row_starts: np.ndarray
+
+    @classmethod
+    def of(cls, M: sp.spmatrix) -> _Entries:
+        C = sp.csc_matrix(M)
+        cols = np.repeat(np.arange(C.shape[1]), np.diff(C.indptr))
+        return cls._make(C.indices.astype(np.int64), cols, np.abs(C.data))
+
+    @classmethod
+    def of_symmetric(cls, U: sp.spmatrix) -> _Entries:
+        """Both triangles of the symmetric matrix whose upper triangle is ``U``."""
+        e = cls.of(U)
+        off = e.rows != e.cols
+        return cls._make(np.concatenate([e.rows, e.cols[off]]),
+                         np.concatenate([e.cols, e.rows[off]]),
+                         np.concatenate([e.values, e.values[off]]))
+
+    @classmethod
+    def _make(cls, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> _Entries:
+        order = np.lexsort((rows, cols))
+        rows, cols, values = rows[order], cols[order], values[order]
+        by_row = np.argsort(rows, kind="stable")
+        ck, cs = _groups(cols)
+        rk, rs = _groups(rows[by_row])
+        return cls(rows, cols, values, ck, cs, by_row, rk, rs)
+
+    def col_max(self, vals: np.ndarray, size: int) -> np.ndarray:
+        """Largest of ``vals`` (one per entry, column-major order) in each column."""
+        out = np.zeros(size)
+        if vals.size:
+            out[self.col_keys] = np.maximum.reduceat(vals, self.col_starts)
+        return out
+
+    def row_max(self, vals: np.ndarray, size: int) -> np.ndarray:
+        """Largest of ``vals`` in each row."""
+        out = np.zeros(size)
+        if vals.size:
+            out[self.row_keys] = np.maximum.reduceat(vals[self.by_row], self.row_starts)
+        return out
 
 
-def _rowmax(M: sp.csc_matrix) -> np.ndarray:
-    return _colmax(M.T.tocsc())
+def _groups(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct keys of a sorted array and where each run starts."""
+    if not sorted_keys.size:
+        return sorted_keys, sorted_keys
+    starts = np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]]))
+    return sorted_keys[starts], starts
 
 
 @dataclass(frozen=True)
@@ -96,47 +148,44 @@ class Scaling:
 
     @classmethod
     def of(cls, program: ConicProgram) -> Scaling:
-        """Equilibrate ``program``'s ``A`` and ``P``, then choose ``β`` and ``c``."""
+        """Equilibrate ``program``'s ``A`` and ``P``, then choose ``β`` and ``c``.
+
+        Works on the stored nonzeros only: O(nnz) per pass.
+        """
         m, nv = program.A.shape
-        blocks = _block_ids(program)
-        nblocks = int(blocks.max()) + 1 if m else 0
+        A = _Entries.of(program.A)
+        P = _Entries.of_symmetric(program.P)
+        _, starts = _groups(_block_ids(program))
+        sizes = np.diff(np.append(starts, m))
         D = np.ones(nv)
         E = np.ones(m)
-        A = sp.csc_matrix(program.A)
-        P = sp.csc_matrix(program.P)
-        P = (P + sp.triu(P, k=1).T).tocsc()
         lo, hi = FACTOR_LIMITS
         for _ in range(RUIZ_PASSES):
-            As = sp.diags(E) @ A @ sp.diags(D)
-            Ps = sp.diags(D) @ P @ sp.diags(D)
-            r = _rowmax(As.tocsc()) if m else np.zeros(0)
+            a = A.values * E[A.rows] * D[A.cols]
+            r = A.row_max(a, m)
             if m:
-                rb = np.zeros(nblocks)
-                np.maximum.at(rb, blocks, r)
-                r = rb[blocks]
-            cnorm = np.maximum(_colmax(As.tocsc()), _colmax(Ps.tocsc()))
-            with np.errstate(divide="ignore"):
-                er = np.where(r > 0, 1.0 / np.sqrt(r), 1.0)
-                dc = np.where(cnorm > 0, 1.0 / np.sqrt(cnorm), 1.0)
-            E = np.clip(E * er, lo, hi)
-            D = np.clip(D * dc, lo, hi)
-        zero = _zero_rows(program)
-        scaling = cls(D, E, 1.0, 1.0, zero)
+                r = np.repeat(np.maximum.reduceat(r, starts), sizes)
+            c = np.maximum(A.col_max(a, nv), P.col_max(P.values * D[P.rows] * D[P.cols], nv))
+            r[r <= 0] = 1.0
+            c[c <= 0] = 1.0
+            E = np.minimum(np.maximum(E / np.sqrt(r), lo), hi)
+            D = np.minimum(np.maximum(D / np.sqrt(c), lo), hi)
+        scaling = cls(D, E, 1.0, 1.0, _zero_rows(program))
         beta = scaling._beta(program.b, program.scale)
-        cost = _cost(beta**2 * (sp.diags(D) @ P @ sp.diags(D)), beta * D * program.q)
+        p_top = float((P.values * D[P.rows] * D[P.cols]).max()) * beta**2 if P.values.size else 0.0
+        cost = _cost(p_top, beta * D * program.q)
         return dataclasses.replace(scaling, beta=beta, cost=cost)
 
     def _beta(self, b: np.ndarray, hint: float | None) -> float:
-        """The load magnitude: largest scaled ``|b|`` of the zero rows, at least the
-        program's stated ``scale`` (else of any row, else 1)."""
+        """The load magnitude: largest scaled ``|b|`` of the zero rows (else of any row,
+        else 1); at least ``hint / max D`` where the program states its magnitude, so that
+        variables of size ``hint`` reach the solver at size 1 or less."""
         eb = np.abs(self.row * b)
-        if hint is not None and hint > 0 and self.zero_rows.any():
-            eb_zero = eb[self.zero_rows]
-            return max(float(eb_zero.max()), hint * float(self.row[self.zero_rows].max()))
+        floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
         for rows in (eb[self.zero_rows], eb):
-            top = float(rows.max()) if rows.size else 0.0
+            top = max(float(rows.max()) if rows.size else 0.0, floor)
             if top > 0 and np.isfinite(top):
-                return top
+                return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
         return 1.0
 
     def with_rhs(self, program: ConicProgram) -> Scaling:
@@ -149,7 +198,7 @@ class Scaling:
         if program.P.nnz:
             cost = self.cost * self.beta**2 / beta**2
         else:
-            cost = _cost(None, beta * self.col * program.q)
+            cost = _cost(0.0, beta * self.col * program.q)
         return dataclasses.replace(self, beta=beta, cost=cost)
 
     # ----- data ----------------------------------------------------------------------
@@ -186,8 +235,8 @@ class Scaling:
         return dataclasses.replace(raw, x=x, z=z, objective=obj)
 
 
-def _cost(P: sp.spmatrix | None, q: np.ndarray) -> float:
-    top = float(np.max(np.abs(q))) if q.size else 0.0
-    if P is not None and P.nnz:
-        top = max(top, float(abs(P).max()))
+def _cost(p_top: float, q: np.ndarray) -> float:
+    """``c`` that brings the largest objective entry (``p_top`` of ``P̃`` before ``c``,
+    or of ``q̃``) to 1."""
+    top = max(p_top, float(np.max(np.abs(q))) if q.size else 0.0)
     return 1.0 / top if top > 0 and np.isfinite(top) else 1.0

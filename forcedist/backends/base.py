@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,6 +11,7 @@ import scipy.sparse as sp
 
 from ..conic import ConicProgram
 from ..errors import UnsupportedProblemError
+from ..polish import polish
 from ..scaling import Scaling
 
 
@@ -90,7 +92,8 @@ class Backend(abc.ABC):
         instead); raises for a program this backend cannot take."""
         self.check(program)
         scaling = Scaling.of(program)
-        return scaling.unscale(self._solve(scaling.apply(program)))
+        scaled = scaling.apply(program)
+        return scaling.unscale(refined(scaled, self._solve(scaled)))
 
     @abc.abstractmethod
     def _solve(self, program: ConicProgram) -> RawResult:
@@ -216,9 +219,26 @@ class ScaledPersistent(PersistentSolver):
             self._inner.update_values(**kwargs)
 
     def solve(self) -> RawResult:
-        return self._scaling.unscale(self._inner.solve())
+        raw = self._inner.solve()
+        return self._scaling.unscale(refined(self._inner.program, raw))
 
 
 def _same_pattern(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
     return (M.shape == N.shape and np.array_equal(M.indptr, N.indptr)
             and np.array_equal(M.indices, N.indices))
+
+
+def refined(program: ConicProgram, raw: RawResult) -> RawResult:
+    """``raw`` after the active-set polish of :mod:`forcedist.polish` where it applies (a
+    claimed optimum whose active set fixes it); a reduced-accuracy optimum that polishes
+    to a KKT point of the whole program is an optimum."""
+    if raw.claimed != "optimal" or raw.x is None or raw.z is None:
+        return raw
+    better = polish(program, raw.x, raw.z)
+    if better is None:
+        return raw
+    x, z = better
+    P = program.P + sp.triu(program.P, k=1).T
+    obj = 0.5 * float(x @ (P @ x)) + float(program.q @ x)
+    return dataclasses.replace(raw, status="optimal", x=x, z=z, objective=obj,
+                               message=f"{raw.message} (polished)")

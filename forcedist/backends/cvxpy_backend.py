@@ -119,8 +119,28 @@ class CvxpyBackend(Backend):
             return RawResult("solver_error", None, float("nan"), elapsed,
                              f"{prob.status} without a solution")
         val = float(prob.value) if xv is not None else float("nan")
-        return RawResult(status, xv, val, elapsed, str(prob.status), claimed=claimed)
+        return RawResult(status, xv, val, elapsed, str(prob.status), _duals(program, cons),
+                         claimed=claimed)
 
     @property
     def label(self) -> str:
         return f"cvxpy:{self._solver}"
+
+
+def _duals(program: ConicProgram, cons: list) -> np.ndarray | None:
+    """The cone duals ``z`` (``Px + q + Aᵀz = 0``, ``z ∈ K*``) from cvxpy's constraint duals
+    (an equality's dual enters cvxpy's Lagrangian with the opposite sign)."""
+    parts = []
+    for c, con in zip(program.cones, cons, strict=True):
+        value = con.dual_value
+        if value is None:
+            return None
+        if c.kind == "soc":
+            part = np.concatenate([np.atleast_1d(value[0]), np.ravel(value[1])])
+        elif c.kind == "pow3":
+            part = np.array([float(np.ravel(v)[0]) for v in value])
+        else:
+            part = np.ravel(np.asarray(value, dtype=float))
+        parts.append(-part if c.kind == "zero" else part)
+    z = np.concatenate(parts) if parts else np.zeros(0)
+    return z if np.all(np.isfinite(z)) else None

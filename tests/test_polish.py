@@ -1,0 +1,74 @@
+"""The active-set Newton polish of interior-point answers (forcedist.polish)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from conftest import PROBLEMS
+
+import forcedist as fd
+from forcedist.backends import get_backend
+from forcedist.conic import ProgramBuilder
+from forcedist.layout import Layout
+from forcedist.objectives import get_objective
+from forcedist.polish import polish
+from forcedist.scaling import Scaling
+
+
+def _kkt(program, x, z) -> float:
+    P = program.P + sp.triu(program.P, k=1).T
+    return float(np.abs(P @ x + program.q + program.A.T @ z).max())
+
+
+@pytest.mark.parametrize("name", ["quadruped_flat", "humanoid_double_support",
+                                  "three_finger_grasp", "hexapod_tripod_slope"])
+def test_polished_answer_is_a_kkt_point_of_the_whole_program(name):
+    problem = fd.load_problem(PROBLEMS / f"{name}.toml")
+    prog = get_objective("min_norm").build(Layout(problem), {})
+    scaled = Scaling.of(prog).apply(prog)
+    raw = get_backend()._solve(scaled)
+    out = polish(scaled, raw.x, raw.z)
+    assert out is not None
+    x, z = out
+    assert _kkt(scaled, x, z) <= 1e-10
+    s = scaled.b - scaled.A @ x
+    assert np.abs(s[:6]).max() <= 1e-12  # equilibrium rows exactly
+    assert float(s @ z) == pytest.approx(0.0, abs=1e-10)  # complementarity
+
+
+def test_track_of_a_point_on_the_cone_boundary_returns_it_exactly():
+    """The reference lies on a friction cone: the constraint is active with a zero
+    multiplier, where an interior-point answer is accurate only to sqrt(gap)."""
+    problem = fd.load_problem(PROBLEMS / "hexapod_tripod_slope.toml")
+    base = fd.solve(problem, objective="min_friction")  # every foot at its cone's edge
+    on_edge = problem.replace(contacts=tuple(
+        dataclasses.replace(c, mu=base.mu_required) for c in problem.contacts))
+    tracked = fd.solve(on_edge, objective="track", reference=base.forces)
+    assert tracked.status == "optimal"
+    scale = float(np.linalg.norm(problem.wrench))
+    assert np.abs(tracked.forces - base.forces).max() <= 1e-9 * scale
+
+
+def test_a_wrong_active_set_is_refused():
+    """Duals that claim the bound x0 <= 0 is active, where the minimiser is inside."""
+    b = ProgramBuilder(2)
+    b.add("nonneg", np.array([[1.0, 0.0]]), np.array([0.0]))  # x0 <= 0
+    prog = b.build(np.eye(2), np.array([1.0, 0.0]))  # minimiser x = (-1, 0), inside
+    x = np.array([0.0, 0.0])
+    z = np.array([5.0])  # says: active, with a multiplier of 5
+    assert polish(prog, x, z) is None
+    raw = get_backend().solve(prog)
+    np.testing.assert_allclose(raw.x, [-1.0, 0.0], atol=1e-9)
+
+
+def test_a_linear_program_is_polished_to_its_vertex():
+    """min x0 + x1 over x0 >= 1, x1 >= 2: an interior-point answer a little inside."""
+    b = ProgramBuilder(2)
+    b.add("nonneg", -np.eye(2), -np.array([1.0, 2.0]))
+    prog = b.build(None, np.array([1.0, 1.0]))
+    out = polish(prog, np.array([1.0 + 1e-7, 2.0 + 3e-8]), np.array([1.0, 1.0]))
+    assert out is not None
+    np.testing.assert_allclose(out[0], [1.0, 2.0], rtol=0, atol=1e-15)
