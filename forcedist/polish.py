@@ -37,6 +37,9 @@ OBJECTIVE_SLACK = 1e-6
 
 MAX_NEWTON = 8
 
+MAX_HALVINGS = 30
+"""Step halvings of one damped Newton step before the iteration stops where it is."""
+
 MAX_DENSE = 3000
 """Largest number of variables polished (the Newton system is solved densely)."""
 
@@ -98,45 +101,29 @@ def polish(program: ConicProgram, x: np.ndarray, z: np.ndarray
         return None
     eq = np.concatenate([blk.rows for blk in blocks if blk.kind == "eq"] or [np.zeros(0, int)])
     socs = [blk.rows for blk in blocks if blk.kind == "soc"]
-    A_eq = A[eq].toarray()
-    A_soc = [A[r].toarray() for r in socs]
-    lam = z[eq].copy()
-    nu = np.array([z[r][0] for r in socs])
-    xk = x.copy()
-    nv = x.shape[0]
-    for _ in range(MAX_NEWTON):
-        H = P.copy()
-        grad = P @ xk + program.q + A_eq.T @ lam
-        J_soc = np.zeros((len(socs), nv))
-        c_soc = np.zeros(len(socs))
-        for k, (rows, Ak) in enumerate(zip(socs, A_soc, strict=True)):
-            sk = b[rows] - Ak @ xk
-            t = float(np.linalg.norm(sk[1:]))
-            if t <= 0.0:
-                return None
-            u = sk[1:] / t
-            J_soc[k] = -Ak[1:].T @ u + Ak[0]
-            c_soc[k] = t - sk[0]
-            H += nu[k] * (Ak[1:].T @ ((np.eye(len(u)) - np.outer(u, u)) / t) @ Ak[1:])
-            grad += nu[k] * J_soc[k]
-        J = np.vstack([-A_eq, J_soc])  # equality rows: s = b - A x = 0
-        c = np.concatenate([b[eq] - A_eq @ xk, c_soc])
-        residual = max(float(np.abs(grad).max(initial=0.0)), float(np.abs(c).max(initial=0.0)))
-        if residual <= KKT_TOL:
-            break
-        K = np.block([[H, J.T], [J, np.zeros((J.shape[0], J.shape[0]))]])
-        rhs = -np.concatenate([grad, c])
-        try:
-            step = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:  # dependent active rows, or a free direction of
-            step = np.linalg.lstsq(K, rhs, rcond=None)[0]  # an LP: the least step
-        if not np.all(np.isfinite(step)):
-            return None
-        xk = xk + step[:nv]
-        mult = np.concatenate([-lam, nu]) + step[nv:]  # J rows carry -A_eq
-        lam, nu = -mult[: len(eq)], mult[len(eq):]
-    else:
+    active = _System(program, P, A[eq].toarray(), b[eq], [A[r].toarray() for r in socs],
+                  [b[r] for r in socs])
+    xk, lam, nu = x.copy(), z[eq].copy(), np.array([z[r][0] for r in socs])
+    state = active.evaluate(xk, lam, nu)
+    if state is None:
         return None
+    for _ in range(MAX_NEWTON):
+        if state.residual <= KKT_TOL:
+            break
+        step = state.newton_step()
+        if step is None:
+            return None
+        for _halving in range(MAX_HALVINGS):  # damped: the KKT residual must fall
+            trial = active.evaluate(xk + step.dx, lam + step.dlam, nu + step.dnu)
+            if trial is not None and trial.residual < state.residual:
+                break
+            step = step.half()
+        else:
+            break
+        xk, lam, nu, state = trial.x, trial.lam, trial.nu, trial
+    if state.residual > ACCEPT_TOL:  # round-off may stall Newton a little above KKT_TOL
+        return None
+    A_soc = active.A_soc
     z_new = np.zeros_like(z)
     z_new[eq] = lam
     for k, rows in enumerate(socs):
@@ -146,6 +133,78 @@ def polish(program: ConicProgram, x: np.ndarray, z: np.ndarray
     if not _kkt_point(program, xk, z_new, x):
         return None
     return xk, z_new
+
+
+@dataclass(frozen=True)
+class _Step:
+    dx: np.ndarray
+    dlam: np.ndarray
+    dnu: np.ndarray
+
+    def half(self) -> _Step:
+        return _Step(0.5 * self.dx, 0.5 * self.dlam, 0.5 * self.dnu)
+
+
+@dataclass(frozen=True)
+class _State:
+    """The KKT equations of the active set at one point: residual, Hessian, Jacobian."""
+
+    x: np.ndarray
+    lam: np.ndarray
+    nu: np.ndarray
+    grad: np.ndarray
+    c: np.ndarray
+    H: np.ndarray
+    J: np.ndarray
+    residual: float
+
+    def newton_step(self) -> _Step | None:
+        r = self.J.shape[0]
+        K = np.block([[self.H, self.J.T], [self.J, np.zeros((r, r))]])
+        rhs = -np.concatenate([self.grad, self.c])
+        try:
+            step = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:  # dependent active rows, or a free direction of an
+            step = np.linalg.lstsq(K, rhs, rcond=None)[0]  # LP: the least step
+        if not np.all(np.isfinite(step)):
+            return None
+        nv, ne = self.x.shape[0], self.lam.shape[0]
+        # the equality rows are written as b - A x = 0, so their multipliers are -lam
+        return _Step(step[:nv], -step[nv : nv + ne], step[nv + ne :])
+
+
+@dataclass(frozen=True)
+class _System:
+    """The active constraints: equality rows ``A_eq x = b_eq`` and second-order cones on
+    their boundary, ``c_k(x) = ||s_k,1:|| - s_k,0 = 0`` with ``s_k = b_k - A_k x``."""
+
+    program: ConicProgram
+    P: np.ndarray
+    A_eq: np.ndarray
+    b_eq: np.ndarray
+    A_soc: list[np.ndarray]
+    b_soc: list[np.ndarray]
+
+    def evaluate(self, x: np.ndarray, lam: np.ndarray, nu: np.ndarray) -> _State | None:
+        H = self.P.copy()
+        grad = self.P @ x + self.program.q + self.A_eq.T @ lam
+        J_soc = np.zeros((len(self.A_soc), x.shape[0]))
+        c_soc = np.zeros(len(self.A_soc))
+        for k, (Ak, bk) in enumerate(zip(self.A_soc, self.b_soc, strict=True)):
+            sk = bk - Ak @ x
+            t = float(np.linalg.norm(sk[1:]))
+            if not t > 0.0:
+                return None
+            u = sk[1:] / t
+            J_soc[k] = -Ak[1:].T @ u + Ak[0]
+            c_soc[k] = t - sk[0]
+            H += nu[k] * (Ak[1:].T @ ((np.eye(len(u)) - np.outer(u, u)) / t) @ Ak[1:])
+            grad += nu[k] * J_soc[k]
+        c = np.concatenate([self.b_eq - self.A_eq @ x, c_soc])
+        residual = max(float(np.abs(grad).max(initial=0.0)), float(np.abs(c).max(initial=0.0)))
+        if not np.isfinite(residual):
+            return None
+        return _State(x, lam, nu, grad, c, H, np.vstack([-self.A_eq, J_soc]), residual)
 
 
 def _kkt_point(program: ConicProgram, x: np.ndarray, z: np.ndarray, x0: np.ndarray) -> bool:
