@@ -195,8 +195,11 @@ def dual_cone_rows(mu: float, torsion: float | None, spec: ConeSpec
             return [("zero", e[[0, 1]]), ("nonneg", e[[2]])]
         twist = np.vstack([e[2] - torsion * e[3], e[2] + torsion * e[3]])
         return [("zero", e[[0, 1]]), ("nonneg", twist / np.hypot(1.0, torsion))]
-    if mu <= 0.0:  # K = the normal ray (ft = 0, m = 0): K* = {g_n >= 0}
-        return [("nonneg", e[[2]])]
+    if mu <= 0.0:  # K = {ft = 0, fn >= 0 (, |m| <= gamma fn)}: K* = {g_n >= gamma |g_m|}
+        if torsion is None:
+            return [("nonneg", e[[2]])]
+        twist = np.vstack([e[2] - torsion * e[3], e[2] + torsion * e[3]])
+        return [("nonneg", twist / np.hypot(1.0, torsion))]
     if spec.type == "exact":  # mu ||g_t|| (with gamma g_m) <= g_n, times cos(atan mu)
         sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
         rows = [ca * e[2], sa * e[0], sa * e[1]]
@@ -247,7 +250,8 @@ def dual_cone_gap(g: np.ndarray, mu: float, torsion: float | None, spec: ConeSpe
         twist = 0.0 if torsion is None else torsion * abs(g[3])
         return max(math.hypot(g[0], g[1]), twist - g[2], 0.0)
     if mu <= 0.0:
-        return max(-g[2], 0.0)
+        twist = 0.0 if torsion is None else torsion * abs(g[3])
+        return max(twist - g[2], 0.0)
     if spec.type == "exact":
         tors = 0.0 if torsion is None else torsion * g[3]
         return max(math.sqrt((mu * g[0]) ** 2 + (mu * g[1]) ** 2 + tors**2) - g[2], 0.0)

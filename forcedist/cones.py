@@ -113,9 +113,12 @@ def cone_rows(mu: float, torsion: float | None, spec: ConeSpec) -> list[ConeRows
             return [ConeRows("nonneg", e[[2]])]
         return [ConeRows("nonneg", np.vstack([e[2] - e[3] / torsion, e[2] + e[3] / torsion]))]
     if mu <= 0.0:
-        rows = [ConeRows("nonneg", e[[2]])]
-        zero = [0, 1] if torsion is None else [0, 1, 3]
-        return [ConeRows("zero", e[zero]), *rows]
+        # the limit mu -> 0+ of every cone below: f_t = 0, fn >= 0 (and |m| <= gamma fn,
+        # the soft finger's torsion does not scale with mu)
+        if torsion is None:
+            return [ConeRows("zero", e[[0, 1]]), ConeRows("nonneg", e[[2]])]
+        return [ConeRows("zero", e[[0, 1]]),
+                ConeRows("nonneg", np.vstack([e[2] - e[3] / torsion, e[2] + e[3] / torsion]))]
     if spec.type == "exact":
         # rows scaled by (sin a, cos a), a = atan(mu): well conditioned for any mu
         sa, ca = math.sin(math.atan(mu)), math.cos(math.atan(mu))
@@ -186,7 +189,9 @@ def in_dual_cone(
             return flat and g[2] >= -tol
         return flat and torsion * abs(g[3]) <= g[2] + tol
     if mu <= 0.0:
-        return bool(g[2] >= -tol)
+        if torsion is None:
+            return bool(g[2] >= -tol)
+        return torsion * abs(g[3]) <= g[2] + tol
     if spec.type == "exact":
         if torsion is None:
             return mu * math.hypot(g[0], g[1]) <= g[2] + tol

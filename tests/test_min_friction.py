@@ -395,3 +395,42 @@ def test_pyramids_bracket_the_exact_cone_answer():
         # the k-facet inner pyramid reaches cos(pi/k) of the cone in its worst direction
         assert inner.mu_required <= exact / math.cos(math.pi / facets) * (1 + 1e-8)
         assert outer.mu_required >= exact * math.cos(math.pi / facets) * (1 - 1e-8)
+
+
+# ----- the frictionless limit of a soft finger -----------------------------------------
+def test_soft_finger_cone_at_mu_zero_is_the_limit_of_the_cones_above():
+    # mu -> 0+: ||(f_t / mu, m / gamma)|| <= fn tends to f_t = 0, |m| <= gamma fn
+    from forcedist.certificate import dual_cone_gap
+    from forcedist.cones import in_cone, in_dual_cone
+
+    gamma, exact = 0.02, ConeSpec("exact")
+    for mu in (0.0, 1e-9):
+        assert in_cone(np.array([0.0, 0.0, 1.0, 0.9 * gamma]), mu, gamma, exact, 1e-12)
+        assert not in_cone(np.array([0.0, 0.0, 1.0, 1.1 * gamma]), mu, gamma, exact, 1e-12)
+        assert not in_cone(np.array([1e-3, 0.0, 1.0, 0.0]), mu, gamma, exact, 1e-12)
+    # the dual: g_n >= gamma |g_m|, g_t free
+    assert in_dual_cone(np.array([5.0, -3.0, 1.0, 0.9 / gamma]), 0.0, gamma, exact, 0.0)
+    assert not in_dual_cone(np.array([0.0, 0.0, 1.0, 1.1 / gamma]), 0.0, gamma, exact, 0.0)
+    assert dual_cone_gap(np.array([0.0, 0.0, 1.0, 2.0 / gamma]), 0.0, gamma, exact) \
+        == pytest.approx(1.0)
+
+
+def _twisted_soft_finger() -> fd.DistributionProblem:
+    c = fd.SoftFingerContact(name="s", position=[0, 0, 0], normal=[0, 0, 1], mu=0.5,
+                             torsion=0.02)
+    return fd.DistributionProblem((c,), fd.Body(mass=1.0, com=[0, 0, 0.1],
+                                                wrench=[0, 0, 0, 0, 0, 0.05]))
+
+
+def test_a_torsion_within_gamma_fn_needs_no_friction_in_the_reference():
+    # |m| = 0.05 <= gamma m g = 0.196: every cone with mu > 0 holds it, so mu* = 0
+    ref = reference_min_friction(_twisted_soft_finger())
+    assert ref.status == "optimal" and ref.mu == 0.0
+
+
+@pytest.mark.xfail(strict=True, reason="verify.py treats a soft finger at mu = 0 as "
+                   "frictionless (m = 0): the gate rejects |m| <= gamma fn")
+def test_a_torsion_within_gamma_fn_needs_no_friction():
+    sol = _min_friction(_twisted_soft_finger())
+    assert sol.status == "optimal" and sol.mu_required == 0.0
+    assert sol.moments[0] @ [0, 0, 1] == pytest.approx(-0.05, abs=1e-10)
