@@ -163,18 +163,29 @@ class Solution:
         return self.status == "optimal"
 
     def check(self) -> Admissibility:
-        """Re-check a distribution solution against its own constraints (no solver).
+        """Re-check a solution's forces against its own constraints (no solver).
 
-        The check of the verification gate (:func:`forcedist.verify.admissibility`), with
-        the cones the answer refers to (``min_friction``: ``mu_required`` at every contact,
-        ``info["cone_mu"]``).
+        - A family that carries its own gate runs it: a fixture solution's
+          ``info["check"]`` (the fixture gate on the reported displacement and forces), a
+          rolling solution's ``info["recheck"]``
+          (:func:`forcedist.rolling.check_forces` on the reported forces; the rolling
+          ``info["check"]`` is the :class:`~forcedist.verify.Admissibility` found when it
+          was solved).
+        - A distribution runs the check of the verification gate
+          (:func:`forcedist.verify.admissibility`), with the cones the answer refers to
+          (``min_friction``: ``mu_required`` at every contact, ``info["cone_mu"]``).
 
         Raises
         ------
         InputError
-            When the solution carries no distribution (status not ``optimal``, or a
-            family without a contact layout).
+            When the solution carries no forces to check (a distribution whose status is
+            not ``optimal``, a rolling problem with an empty Coulomb interval, a fixture
+            without an answer, or a family without a check).
         """
+        for key in ("check", "recheck"):
+            gate = self.info.get(key)
+            if callable(gate):
+                return gate()
         layout = self.info.get("layout")
         x = self.info.get("x")
         if layout is None or x is None:

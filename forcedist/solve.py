@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import sequence
 from .backends import Backend, get_backend
 from .certificate import Certificate, closest_balanceable, find_certificate
 from .conic import ConicProgram
@@ -348,8 +349,29 @@ def solve_many(
     """Solve many problems, optionally on any :class:`concurrent.futures.Executor`.
 
     A Dask or Ray executor scales this out; results keep the input order.
+
+    Parameters
+    ----------
+    problems
+        An iterable of forcedist problems (each with a ``kind`` that :func:`solve` knows).
+    executor
+        Where to run the solves; ``None`` solves them here, in order.
+    **kwargs
+        As for :func:`solve`.
+
+    Raises
+    ------
+    InputError
+        ``problems`` is not an iterable of forcedist problems (the field names the first
+        offending item, e.g. ``problems[2]``), or ``executor`` is not an Executor.
     """
-    items = list(problems)
+    items = sequence("problems", problems)
+    for i, p in enumerate(items):
+        kind = getattr(p, "kind", None)
+        if not isinstance(kind, str) or kind not in FAMILY_SOLVERS:
+            raise InputError(f"problems[{i}]", "is not a forcedist problem", p)
+    if executor is not None and not isinstance(executor, Executor):
+        raise InputError("executor", "must be a concurrent.futures.Executor", executor)
     if executor is None:
         return [solve(p, **kwargs) for p in items]
     futures = [executor.submit(solve, p, **kwargs) for p in items]

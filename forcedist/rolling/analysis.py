@@ -141,7 +141,15 @@ def gravity_scale(problem: RollingProblem) -> float:
 
 
 def analyse(problem: RollingProblem) -> RollingAnalysis:
-    """Coulomb interval, limit directions and verdict of a rolling problem."""
+    """Coulomb interval, limit directions and verdict of a rolling problem.
+
+    Raises
+    ------
+    InputError
+        ``problem`` is not a :class:`~forcedist.rolling.model.RollingProblem`.
+    """
+    if not isinstance(problem, RollingProblem):
+        raise InputError("problem", "must be a RollingProblem", problem)
     sc = scales(problem)
     space = problem_space(problem)
     rf = rolling_forces(space, problem.e_ab)
@@ -412,6 +420,7 @@ def solve_rolling(problem: RollingProblem, objective: str | None = None, cone: s
         sol.info["metrics"] = metrics
         acc = an.space.accelerations(an.forces)
         sol.residual = newton_euler_residual(problem, an.forces, acc)
+        sol.info["recheck"] = lambda: check_forces(problem, sol.forces, an.space)
     sol.extra.update({
         "coulomb_interval": None if empty else list(an.interval),
         "coulomb_degenerate": bool(an.coulomb.degenerate),

@@ -32,6 +32,9 @@ from ..problem import DEFAULT_GRAVITY
 
 CONTACT_TOL = 1e-6
 """Relative tolerance on ``(C - p)·n = R`` [-] (a sphere must touch each plane)."""
+MIN_CONTACT_SEPARATION = 1e-4
+"""Least distance between the two contact points, relative to the radius [-]: closer
+points make the rolling forces ill-conditioned."""
 
 
 @dataclass(frozen=True)
@@ -166,8 +169,15 @@ class RollingProblem:
     Raises
     ------
     InputError
-        The sphere does not touch a plane, the two contact points coincide, ``spin``
-        has the wrong form for the number of surfaces, or names repeat.
+        The sphere does not touch a plane, the two contact points are closer than
+        ``MIN_CONTACT_SEPARATION`` (1e-4) times the radius, ``spin`` has the wrong form
+        for the number of surfaces, or names repeat.
+
+    Notes
+    -----
+    With two surfaces the spin is measured about ``e_AB``, the unit vector from contact
+    ``A`` to contact ``B``.  Relabelling A↔B turns e_AB round: the same motion has spin
+    negated.
     """
 
     kind: ClassVar[str] = "rolling"
@@ -199,9 +209,11 @@ class RollingProblem:
                                  f"the sphere does not touch this plane (gap {gap:.3g} m)",
                                  s.point)
         if len(surfaces) == 2:
-            if np.linalg.norm(surfaces[0].normal - surfaces[1].normal) < 1e-9:
-                raise InputError("surfaces[1].normal", "the two planes must not be parallel "
-                                 "to each other with the same side (contact points coincide)")
+            # the contact points are c - R n_k, so |p_A - p_B| = R |n_A - n_B|
+            if np.linalg.norm(surfaces[0].normal - surfaces[1].normal) < MIN_CONTACT_SEPARATION:
+                raise InputError("surfaces[1].normal", "contact points closer than 1e-4 R: "
+                                 "the rolling forces are ill-conditioned",
+                                 surfaces[1].normal)
             if np.ndim(b.spin) != 0:
                 raise InputError("body.spin", "with two surfaces spin is a number [rad/s] "
                                  "about e_AB", b.spin)

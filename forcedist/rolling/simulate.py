@@ -25,8 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._validate import instance, integer, matrix, number
 from .contact_space import contact_space
 from .model import RollingProblem
+
+MAX_STEPS = 1_000_000
+"""Most RK4 steps of one simulation (a stated limit)."""
 
 
 @dataclass
@@ -130,7 +134,19 @@ def simulate(problem: RollingProblem, slips: np.ndarray, duration: float, steps:
         Number of fixed RK4 steps.
     eps
         Friction regularisation speed [m/s].
+
+    Raises
+    ------
+    InputError
+        ``problem`` is not a :class:`RollingProblem`, ``slips`` not finite of shape
+        ``(n, 3)``, ``duration`` or ``eps`` not a positive number, ``steps`` not an
+        integer >= 1.
     """
+    instance("problem", problem, RollingProblem, "a RollingProblem")
+    slips = matrix("slips", slips, problem.n, 3)
+    duration = number("duration", duration, minimum=0.0, strict=True)
+    steps = integer("steps", steps, minimum=1, maximum=MAX_STEPS)
+    eps = number("eps", eps, minimum=0.0, strict=True)
     v, w = initial_state(problem, slips)
     Rm = np.eye(3)
     dt = duration / steps
