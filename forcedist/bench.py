@@ -123,8 +123,24 @@ def register_case(name: str) -> Callable[[Callable[[int], list[BenchRow]]],
     return deco
 
 
-def run_bench(repeat: int = 200, as_json: bool = False, only: list[str] | None = None) -> int:
-    """Run the registered cases and print a table (or JSON lines); returns an exit code.
+def run_bench(repeat: int = 200, only: list[str] | None = None,
+              on_case: Callable[[str, list[BenchRow]], None] | None = None) -> list[BenchRow]:
+    """Run the registered cases and return their rows (nothing is printed here).
+
+    Parameters
+    ----------
+    repeat
+        Timed calls per method.
+    only
+        Case names to run (default every registered case).
+    on_case
+        Called with each case's name and rows as soon as it has run (progress).
+
+    Returns
+    -------
+    list of BenchRow
+        Every row, in case order; :func:`format_rows` makes the table, :func:`rows_json`
+        the JSON.
 
     Raises
     ------
@@ -144,21 +160,29 @@ def run_bench(repeat: int = 200, as_json: bool = False, only: list[str] | None =
         raise UnknownNameError("--only", f"unknown bench case(s) {unknown}", unknown, list(CASES))
     rows: list[BenchRow] = []
     for name in names:
-        rows.extend(CASES[name](repeat))
-        if not as_json:
-            _print_rows([r for r in rows if r.case.split("/")[0] == name.split("/")[0]
-                         and r.case == rows[-1].case])
-    if as_json:
-        print(json.dumps([asdict(r) for r in rows]))
-    return 0
+        case_rows = CASES[name](repeat)
+        rows.extend(case_rows)
+        if on_case is not None:
+            on_case(name, case_rows)
+    return rows
 
 
-def _print_rows(rows: list[BenchRow]) -> None:
-    if not rows:
-        return
-    print(f"\n== {rows[0].case}  ({rows[0].calls} calls each)")
-    print(f"{'method':<44}{'median':>11}{'p99':>11}{'ratio':>9}  vs / target")
-    for r in rows:
-        ratio = "" if r.ratio is None else f"{r.ratio:8.2f}x"
-        vs = f"{r.ratio_to} {r.target}".strip()
-        print(f"{r.method:<44}{r.median_s * 1e3:>9.3f}ms{r.p99_s * 1e3:>9.3f}ms{ratio:>9}  {vs}")
+def rows_json(rows: list[BenchRow]) -> str:
+    """The JSON array of ``rows`` (one object per row, the fields of :class:`BenchRow`)."""
+    return json.dumps([asdict(r) for r in rows])
+
+
+def format_rows(rows: list[BenchRow]) -> str:
+    """The text table of ``rows``: one block per case, times in ms, ratios with targets."""
+    lines: list[str] = []
+    cases = list(dict.fromkeys(r.case for r in rows))
+    for case in cases:
+        group = [r for r in rows if r.case == case]
+        lines.append(f"\n== {case}  ({group[0].calls} calls each)")
+        lines.append(f"{'method':<44}{'median':>11}{'p99':>11}{'ratio':>9}  vs / target")
+        for r in group:
+            ratio = "" if r.ratio is None else f"{r.ratio:8.2f}x"
+            vs = f"{r.ratio_to} {r.target}".strip()
+            lines.append(f"{r.method:<44}{r.median_s * 1e3:>9.3f}ms{r.p99_s * 1e3:>9.3f}ms"
+                         f"{ratio:>9}  {vs}")
+    return "\n".join(lines)

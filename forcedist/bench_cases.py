@@ -88,7 +88,7 @@ def min_norm_case(file: str, repeat: int) -> list[BenchRow]:
 
     def fresh():
         w = cycle()
-        return solve(problem.replace(body=Body(point=o, wrench=w)))
+        return solve(problem.replace(body=Body(mass=0.0, point=o, wrench=w)))
 
     dist = Distributor(problem)
 

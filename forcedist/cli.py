@@ -282,13 +282,20 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_progress(name: str, rows: list[Any]) -> None:
+    sys.stderr.write(f"bench: {name} done ({len(rows)} rows)\n")
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import run_bench
+    from .bench import format_rows, rows_json, run_bench
 
     if args.repeat < 1:
         raise InputError("--repeat", "must be at least 1", args.repeat)
     only = args.only.split(",") if args.only else None
-    return run_bench(repeat=args.repeat, as_json=args.json, only=only)
+    with solver_output_to_stderr():  # solver banners during the timed solves
+        rows = run_bench(repeat=args.repeat, only=only, on_case=_bench_progress)
+    print(rows_json(rows) if args.json else format_rows(rows))
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
