@@ -181,6 +181,9 @@ def solve_stances(
         sols.append(solve(prob, objective=objective, cone=cone, solver=solver, **options))
     return StanceSequence(sols, objective)
 
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+"""Endings :func:`plot_stance_sequence` writes."""
+
 
 def plot_stance_sequence(seq: StanceSequence, path: str | Path, title: str = "",
                          times: Sequence[float] | None = None) -> Path:
@@ -189,12 +192,23 @@ def plot_stance_sequence(seq: StanceSequence, path: str | Path, title: str = "",
     Panels: the smallest margin against slip over the contacts [deg] (and ``s*`` when
     the objective reports it); the peak joint torque [N·m]; the peak of ``|tau_j| /
     tau_max_j`` (1 is the effort limit).  Steps without a distribution are marked with
-    red crosses.  Uses the Agg canvas directly (headless, no pyplot).
+    red crosses.  Uses the Agg canvas directly (headless, no pyplot).  The file is
+    written atomically (:func:`forcedist.output.atomic_write`): a failed write leaves no
+    partial file and no temporary behind.
+
+    Raises
+    ------
+    OutputError
+        ``path`` has another ending, names a directory, or cannot be written (checked
+        before plotting where possible).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    out = Path(path)
+    from ..output import atomic_write, check_target
+    from ..report import figure_bytes
+
+    out = check_target(path, PLOT_SUFFIXES)
     T = len(seq.solutions)
     x = np.arange(T) if times is None else np.asarray(times, dtype=float)
     fig = Figure(figsize=(8.0, 7.0), constrained_layout=True)
@@ -220,5 +234,4 @@ def plot_stance_sequence(seq: StanceSequence, path: str | Path, title: str = "",
     ax3.set_xlabel("step" if times is None else "time [s]")
     top = float(np.nanmax(seq.peak_torque_ratio, initial=0.0))
     ax3.set_ylim(0.0, max(1.1, 1.1 * top) if math.isfinite(top) else 1.1)
-    fig.savefig(out)
-    return out
+    return atomic_write(out, figure_bytes(fig, out.suffix.lower().lstrip(".")))
