@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -15,6 +16,9 @@ from .base import Backend, RawResult
 
 _CONE_CLASSES = {"nonneg": "NonNeg", "soc": "SOC", "pow3": "PowCone3D"}
 """forcedist cone kind -> cvxpy constraint class a solver must support."""
+
+_INACCURATE_WARNING = r"Solution may be inaccurate\."
+"""Start of the UserWarning cvxpy gives for ``*_inaccurate`` (the status reports it)."""
 
 _STATUS = {
     cp.OPTIMAL: ("optimal", "optimal"),
@@ -104,7 +108,10 @@ class CvxpyBackend(Backend):
                         tol_feas=max(min(program.tolerance, 1e-10), 1e-12))
         start = time.perf_counter()
         try:
-            prob.solve(solver=self._solver, **opts)
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message=_INACCURATE_WARNING,
+                                        category=UserWarning)
+                prob.solve(solver=self._solver, **opts)
         except Exception as err:  # the solver's own failure (cvxpy's or foreign): a status
             return RawResult("solver_error", None, float("nan"),
                              time.perf_counter() - start, f"{type(err).__name__}: {err}")
