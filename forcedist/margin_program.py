@@ -47,7 +47,10 @@ one to ~1e-12.  Plain feasibility problems (bisection, incremental opening) stay
 Clarabel needs 1–2 fewer iterations, and so does the least-norm problem, whose answer was
 the more accurate one there (a vertex angle of a surface moved 2.5e-7 rather than 1.7e-6 rad
 between two problems with the same answer).  Every method takes and returns forces in N
-(``rho`` in N/rad).
+(``rho`` in N/rad).  In the programs solved in N ``t`` is idle and its box is stated in
+units of the load scale, ``-T_FLOOR scale <= t <= cap scale``, so that the whole program
+scales with the load (its equilibration then sees the same numbers at every load; a box
+fixed at ``[-1, 1]`` became a near-equality ``|t| <= 1e-6`` at 1e6 N).
 
 Two solvers
 -----------
@@ -369,7 +372,10 @@ class OpeningProgram:
         b = self._b.copy()
         if scaled:
             b[: self._n_lin] /= self.scale
-        b[self._cap_row] = cap
+            b[self._cap_row] = cap
+        else:  # t idle: its box in units of the load scale (see Units)
+            b[self._cap_row] = cap * self.scale
+            b[self._cap_row + 1] = T_FLOOR * self.scale
         return b
 
     def program(self, s: float, rho: np.ndarray | None = None, cap: float = 1.0,

@@ -259,11 +259,31 @@ class Track(Objective):
 
 
 class MinPeak(Objective):
-    """Minimise ``max_i ||f_i||`` [N] (surfaces: the total force).
+    """Minimise ``max_i ||f_i||`` [N] (surfaces: the total force); the answer is unique.
 
-    The least peak ``t*`` rarely fixes the distribution, so a second solve returns the
-    least ``Σ weight_i ||f_i||²`` among those whose peak is within ``PEAK_SLACK`` (relative)
-    of ``t*``: the answer is unique.  ``t*`` is reported as ``info["peak"]`` [N].
+    The least peak ``t*`` [N] rarely fixes the distribution.  The distribution returned is
+
+        x̂ = argmin  Σ weight_i ||f_i||²   over admissible x with  max_i ||f_i|| <= c,
+        c = t* (1 + PEAK_SLACK) + 1e-12 F                          (F: the load scale),
+
+    a strictly convex program, so ``x̂`` is unique.  It is exactly what it says: the peak of
+    ``x̂`` is within ``PEAK_SLACK = 1e-7`` (relative) of ``t*``, and its norm is no larger than
+    that of the least-norm distribution among the exact minimisers of the peak (the slack
+    only enlarges the set).  ``t*`` is reported as ``info["peak"]``.
+
+    Computation (three conic solves at most):
+
+    1. ``t* = min t`` subject to ``||f_i|| <= t`` and admissibility.
+    2. The least-norm admissible distribution (the ``min_norm`` answer).  If its peak is at
+       most ``c`` it is ``x̂``: it minimises the norm over a superset and lies in the set.
+       This is the nearly degenerate case that a capped program cannot be trusted with:
+       when the unconstrained least-norm point sits at the peak (a tripod with its centre
+       of mass over the centroid: every foot carries ``w/3``, ``t* = ||w||/3``), the caps
+       are inactive by only ``PEAK_SLACK t*``, their gradients are dependent on the
+       equilibrium rows (a singular active KKT system, cond ~1e15), and the interior-point
+       solver stops at reduced accuracy ~1e-7 F away.
+    3. Otherwise the capped least-norm program; at its optimum some cap is active with a
+       positive multiplier (else step 2's point would be the answer).
     """
 
     name = "min_peak"
@@ -275,22 +295,39 @@ class MinPeak(Objective):
         if not solved(first):
             return out
         peak = float(first.x[-1])
+        out.values["peak"] = peak
         cap = peak * (1.0 + self.PEAK_SLACK) + 1e-12 * layout.load_scale()  # relative
+        weights = np.diag(2.0 * layout.weight_diagonal())
+        least = self._stage(out, backend.solve(MinNorm().build(layout, options)))
+        if solved(least) and self._peak(layout, least.x[: layout.nx]) <= cap:
+            self._take(out, least, layout)
+            return out
         b = ProgramBuilder(layout.nx)
         layout.add_admissible(b)
         for i in range(layout.n):
             D = np.zeros((4, layout.nx))
             D[1:] = layout.force_map[i]
             b.add_in_cone("soc", D, np.array([cap, 0.0, 0.0, 0.0]))
-        second = backend.solve(b.build(np.diag(2.0 * layout.weight_diagonal()),
-                                       np.zeros(layout.nx)))
-        out.solves += 1
-        out.solve_time_s += second.solve_time_s
+        second = self._stage(out, backend.solve(b.build(weights, np.zeros(layout.nx))))
         if solved(second):
-            out.x = second.x[: layout.nx]
-            out.status, out.claimed, out.message = second.status, second.claimed, second.message
-        out.values["peak"] = peak
+            self._take(out, second, layout)
         return out
+
+    @staticmethod
+    def _peak(layout: Layout, x: np.ndarray) -> float:
+        """``max_i ||f_i||`` [N] of the local coordinates ``x``."""
+        return max(float(np.linalg.norm(layout.force_map[i] @ x)) for i in range(layout.n))
+
+    @staticmethod
+    def _stage(out: Outcome, raw: RawResult) -> RawResult:
+        out.solves += 1
+        out.solve_time_s += raw.solve_time_s
+        return raw
+
+    @staticmethod
+    def _take(out: Outcome, raw: RawResult, layout: Layout) -> None:
+        out.x = raw.x[: layout.nx]
+        out.status, out.claimed, out.message = raw.status, raw.claimed, raw.message
 
     def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
         nv = layout.nx + 1

@@ -176,6 +176,19 @@ class Scaling:
         cost = _cost(p_top, beta * D * program.q)
         return dataclasses.replace(scaling, beta=beta, cost=cost)
 
+    @classmethod
+    def uniform(cls, program: ConicProgram) -> Scaling:
+        """Only ``β`` and ``c`` (``D = E = 1``): the second equilibration tried when the
+        solver stops at reduced accuracy on the Ruiz-scaled program (interior-point
+        iterates of a degenerate program depend on the row weights; another weighting
+        often reaches full accuracy)."""
+        m, nv = program.A.shape
+        scaling = cls(np.ones(nv), np.ones(m), 1.0, 1.0, _zero_rows(program))
+        beta = scaling._beta(program.b, program.scale)
+        P = _Entries.of_symmetric(program.P)
+        p_top = float(P.values.max()) * beta**2 if P.values.size else 0.0
+        return dataclasses.replace(scaling, beta=beta, cost=_cost(p_top, beta * program.q))
+
     def _beta(self, b: np.ndarray, hint: float | None) -> float:
         """The load magnitude: largest scaled ``|b|`` of the zero rows (else of any row,
         else 1); at least ``hint / max D`` where the program states its magnitude, so that

@@ -193,7 +193,10 @@ def test_clarabel_foreign_exception_is_a_solver_error():
 
 class _Reduced(type(get_backend())):  # type: ignore[misc]
     """Clarabel whose every optimal answer is reported as AlmostSolved, optionally with a
-    perturbed distribution (``noise`` relative to the answer's size)."""
+    perturbed distribution (``noise`` relative to the answer's size).  With noise above
+    1e-6 the duals are dropped too (a solver that returns none): exact duals would let the
+    active-set polish recover ``x`` (a verified KKT point is the optimum), and the path
+    where nothing recovers the answer would go untested."""
 
     def __init__(self, noise: float = 0.0) -> None:
         super().__init__(None)
@@ -205,7 +208,8 @@ class _Reduced(type(get_backend())):  # type: ignore[misc]
         if raw.status != "optimal":
             return raw
         x = raw.x * (1.0 + self.noise * self.rng.standard_normal(raw.x.shape))
-        return dataclasses.replace(raw, status="inaccurate", claimed="optimal", x=x,
+        z = raw.z if self.noise <= 1e-6 else None
+        return dataclasses.replace(raw, status="inaccurate", claimed="optimal", x=x, z=z,
                                    message="AlmostSolved")
 
 
@@ -217,8 +221,9 @@ def test_almost_solved_is_recovered_and_verified_or_reported_inaccurate(monkeypa
         problem = fd.load_problem(PROBLEMS / name)
         sol = fd.solve(problem)
         assert sol.status in ("optimal", "inaccurate")
-        if noise == 0.0:  # the almost-solution itself verifies
-            assert sol.status == "optimal" and "verified" in sol.message
+        if noise == 0.0:  # the almost-solution verifies as it is, or once polished
+            assert sol.status == "optimal"
+            assert "verified" in sol.message or "polished" in sol.message, sol.message
         if sol.status == "optimal":
             assert sol.check().passed
             assert_trustworthy(problem, sol)
@@ -226,8 +231,8 @@ def test_almost_solved_is_recovered_and_verified_or_reported_inaccurate(monkeypa
             assert sol.violation is not None and sol.violation.failed
             assert "violation" in sol.to_dict()
             assert np.all(np.isnan(sol.forces))
-        if noise == 0.3:  # far off, and the re-solve is as far off: never optimal (a
-            assert sol.status == "inaccurate"  # polish removes round-off, not 30 % errors)
+        if noise == 0.3:  # far off, no duals to polish from, and the re-solve is as far
+            assert sol.status == "inaccurate"  # off: never optimal
 
 
 def test_a_foreign_exception_in_any_solver_call_becomes_solver_error(monkeypatch):

@@ -256,3 +256,28 @@ def test_an_undecided_trial_proves_nothing():
         else:
             assert res.status == "solver_error" and "could not decide" in res.message
     assert checked >= 5
+
+
+@pytest.mark.parametrize("factor", [1e-3, 1e6])
+def test_programs_in_newtons_reach_the_solver_as_the_same_numbers(factor):
+    """The feasibility and least-norm programs (in N, ``t`` idle) scale with the load,
+    ``t``'s box included: equilibrated, a load × 1e6 gives the same data (a box fixed at
+    [-1, 1] became |t| <= 1e-6 and stalled the polish of the least-norm answer)."""
+    from forcedist.scaling import Scaling
+
+    problem = fd.load_problem(PROBLEMS / "three_finger_grasp.toml")
+    big = problem.replace(
+        body=fd.Body(mass=0.0, point=problem.reference_point, wrench=factor * problem.wrench),
+        contacts=tuple(replace(c, fn_min=factor * c.fn_min, fn_max=factor * c.fn_max)
+                       for c in problem.contacts))
+    small, large = _program(problem), _program(big)
+    for quadratic in (False, True):
+        a = small.program(0.3, quadratic=quadratic)
+        b = large.program(0.3, quadratic=quadratic)
+        np.testing.assert_allclose(b.b, factor * a.b, rtol=1e-12, atol=0.0)
+        sa, sb = Scaling.of(a).apply(a), Scaling.of(b).apply(b)
+        np.testing.assert_allclose(sb.b, sa.b, rtol=1e-12, atol=1e-15)
+    x_small = small.least_norm(0.3).x[: small.layout.nx]
+    x_large = large.least_norm(0.3).x[: large.layout.nx]
+    np.testing.assert_allclose(x_large / factor, x_small, rtol=0.0,
+                               atol=1e-10 * np.abs(x_small).max())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -116,3 +118,66 @@ def test_empty_program_right_hand_side_falls_back_to_unit_scale():
     raw = get_backend().solve(prog)
     assert raw.status == "optimal"
     np.testing.assert_allclose(raw.x, [-1.0, 0.0], atol=1e-8)
+
+
+def test_persistent_solver_refits_its_factors_to_new_matrix_values():
+    """New ``A`` values get new ``D``, ``E`` (fitted to those values, not the first ones):
+    the persistent answer equals a fresh equilibrated solve."""
+    _, prog = _program(_stance(1))
+    solver = get_backend().persistent(prog)
+    solver.solve()
+    A = sp.csc_matrix(prog.A, copy=True)
+    A.data = A.data * np.linspace(0.2, 5.0, A.nnz)
+    solver.update_values(A=A.data)
+    again = solver.solve()
+    new = type(prog)(prog.P, prog.q, A, prog.b, prog.cones)
+    fresh = get_backend().solve(new)
+    assert again.status == fresh.status
+    if fresh.x is not None:
+        np.testing.assert_allclose(again.x, fresh.x, rtol=1e-8,
+                                   atol=1e-9 * np.abs(fresh.x).max())
+    sc = Scaling.of(new)
+    np.testing.assert_array_equal(solver._scaling.col, sc.col)
+    np.testing.assert_array_equal(solver._scaling.row, sc.row)
+
+
+def test_uniform_scaling_keeps_only_the_load_and_cost_factors():
+    _, prog = _program(_stance(0))
+    uni = Scaling.uniform(prog)
+    assert np.all(uni.col == 1.0) and np.all(uni.row == 1.0)
+    assert float(np.abs(uni.apply(prog).b[uni.zero_rows]).max()) <= 1.0 + 1e-12
+    backend = get_backend()
+    scaled = uni.apply(prog)
+    raw = uni.unscale(backend._solve(scaled))
+    ref = backend.solve(prog)
+    assert raw.status == ref.status == "optimal"
+    np.testing.assert_allclose(raw.x, ref.x, atol=1e-6 * np.abs(ref.x).max())
+
+
+class _FirstInaccurate(type(get_backend())):  # type: ignore[misc]
+    """Clarabel whose first answer of every program is a reduced-accuracy one without
+    duals (so that nothing polishes it)."""
+
+    def __init__(self) -> None:
+        super().__init__(None)
+        self.calls = 0
+
+    def _solve(self, program):
+        self.calls += 1
+        raw = super()._solve(program)
+        if self.calls % 2 == 1 and raw.status == "optimal":
+            return dataclasses.replace(raw, status="inaccurate", claimed="optimal",
+                                       x=raw.x * 1.001, z=None, message="AlmostSolved")
+        return raw
+
+
+def test_a_reduced_accuracy_answer_is_solved_again_under_the_uniform_scaling():
+    """Backend.solve: an ``inaccurate`` answer of the Ruiz-scaled program is replaced by the
+    full-accuracy answer of the same program under ``Scaling.uniform``."""
+    _, prog = _program(_stance(0))
+    backend = _FirstInaccurate()
+    raw = backend.solve(prog)
+    ref = get_backend().solve(prog)
+    assert backend.calls == 2
+    assert raw.status == "optimal"
+    np.testing.assert_allclose(raw.x, ref.x, atol=1e-6 * np.abs(ref.x).max())

@@ -93,7 +93,22 @@ class Backend(abc.ABC):
         self.check(program)
         scaling = Scaling.of(program)
         scaled = scaling.apply(program)
-        return scaling.unscale(refined(scaled, self._solve(scaled)))
+        raw = scaling.unscale(refined(scaled, self._solve(scaled)))
+        return self.second_scaling(program, raw)
+
+    def second_scaling(self, program: ConicProgram, raw: RawResult) -> RawResult:
+        """``raw`` (a reduced-accuracy answer of the Ruiz-equilibrated ``program``), or the
+        answer of the same program under :meth:`~forcedist.scaling.Scaling.uniform` when
+        that one reaches full accuracy; a full-accuracy ``raw`` is returned as it is."""
+        if raw.status != "inaccurate":
+            return raw
+        uniform = Scaling.uniform(program)
+        scaled = uniform.apply(program)
+        again = uniform.unscale(refined(scaled, self._solve(scaled)))
+        if again.status in ("optimal", "infeasible", "unbounded"):
+            again.solve_time_s += raw.solve_time_s
+            return again
+        return raw
 
     @abc.abstractmethod
     def _solve(self, program: ConicProgram) -> RawResult:
@@ -165,9 +180,12 @@ class RebuildingSolver(PersistentSolver):
 class ScaledPersistent(PersistentSolver):
     """A backend's persistent solver behind the program's fixed equilibration.
 
-    ``D`` and ``E`` are computed once per structure; each update refreshes ``β`` from the
-    new right-hand side, so a new load needs no new factors.  :attr:`program` is the
-    program in its own (unscaled) units.
+    An update of the right-hand side only refreshes ``β`` (a new load needs no new
+    factors); new ``A`` or ``P`` values get ``D`` and ``E`` fitted to them (O(nnz): factors
+    fitted to other values, e.g. a column held at zero in one program and used in the
+    next, mis-scale it).  A reduced-accuracy answer is solved once more under
+    :meth:`~forcedist.scaling.Scaling.uniform` (:meth:`Backend.second_scaling`).
+    :attr:`program` is the program in its own (unscaled) units.
     """
 
     def __init__(self, backend: Backend, program: ConicProgram) -> None:
@@ -203,24 +221,36 @@ class ScaledPersistent(PersistentSolver):
             p.A if A is None else csc_with_values(p.A, A), p.b if b is None else b,
             p.cones, p.tolerance, p.scale)
         old = self._scaling
-        sc = old.with_rhs(self.program) if b is not None else old
+        if A is not None or P is not None:
+            # new matrix values: new factors (O(nnz)); factors fitted to other values (a
+            # column held at zero in one program and used in the next) mis-scale a program
+            sc = Scaling.of(self.program)
+        elif b is not None:
+            sc = old.with_rhs(self.program)
+        else:
+            sc = old
         self._scaling = sc
+        refactored = sc is not old and not (np.array_equal(sc.col, old.col)
+                                            and np.array_equal(sc.row, old.row))
+        if refactored:
+            self._afac = sc.a_factors(self.program.A)
+            self._dd = sc.p_factors(self.program.P) / (sc.cost * sc.beta**2)
         kwargs: dict[str, np.ndarray] = {}
-        if A is not None:
-            kwargs["A"] = np.asarray(A, dtype=float) * self._afac
-        if b is not None:
-            kwargs["b"] = sc.b(b)
-        if q is not None or sc.cost * sc.beta != old.cost * old.beta:
+        if A is not None or refactored:
+            kwargs["A"] = np.asarray(self.program.A.data, dtype=float) * self._afac
+        if b is not None or refactored or sc.beta != old.beta:
+            kwargs["b"] = sc.b(self.program.b)
+        if q is not None or refactored or sc.cost * sc.beta != old.cost * old.beta:
             kwargs["q"] = sc.q(self.program.q)
-        if P is not None or sc.cost * sc.beta**2 != old.cost * old.beta**2:
+        if P is not None or refactored or sc.cost * sc.beta**2 != old.cost * old.beta**2:
             kwargs["P"] = (np.asarray(self.program.P.data, dtype=float) * self._dd
                            * (sc.cost * sc.beta**2))
         if kwargs:
             self._inner.update_values(**kwargs)
 
     def solve(self) -> RawResult:
-        raw = self._inner.solve()
-        return self._scaling.unscale(refined(self._inner.program, raw))
+        raw = self._scaling.unscale(refined(self._inner.program, self._inner.solve()))
+        return self._backend.second_scaling(self.program, raw)
 
 
 def _same_pattern(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
