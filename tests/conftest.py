@@ -105,13 +105,29 @@ seeds = st.integers(min_value=0, max_value=2**31 - 1)
 # ----- the ``slow`` marker ------------------------------------------------------------------
 # Tests marked ``@pytest.mark.slow`` (full-size fuzz and sweep runs) are skipped unless
 # ``--runslow`` is given or FORCEDIST_RUN_SLOW=1 is set; CI runs their bounded samples.
+def run_slow() -> bool:
+    """Whether the slow tests run (``--runslow`` sets FORCEDIST_RUN_SLOW=1 at configure)."""
+    return os.environ.get("FORCEDIST_RUN_SLOW") == "1"
+
+
+def ci_examples(full: int, ci: int) -> int:
+    """A property test's hypothesis example count: ``full`` when the slow tests run, the
+    bounded CI sample ``ci`` otherwise (the same derandomised draws in CI every run)."""
+    return full if run_slow() else ci
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if config.getoption("--runslow", default=False):
+        os.environ["FORCEDIST_RUN_SLOW"] = "1"
+
+
 def pytest_addoption(parser: pytest.Parser) -> None:
     parser.addoption("--runslow", action="store_true", default=False,
                      help="also run tests marked slow")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    if config.getoption("--runslow") or os.environ.get("FORCEDIST_RUN_SLOW") == "1":
+    if config.getoption("--runslow") or run_slow():
         return
     skip = pytest.mark.skip(reason="slow: run with --runslow or FORCEDIST_RUN_SLOW=1")
     for item in items:

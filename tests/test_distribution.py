@@ -8,7 +8,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 from checks import certificate_ok, cone_violation, load_scale, wrench_residual
-from conftest import PROBLEMS, random_problem, seeds
+from conftest import PROBLEMS, ci_examples, random_problem, seeds
 from hypothesis import assume, given, settings
 
 import forcedist as fd
@@ -37,7 +37,7 @@ def world_min_norm(problem: fd.DistributionProblem) -> np.ndarray:
     return f.value
 
 
-@settings(max_examples=200)
+@settings(max_examples=ci_examples(200, 80))
 @given(seeds)
 def test_min_norm_clarabel_and_cvxpy_agree(seed):
     problem = random_problem(seed, kinds=("point", "soft_finger", "surface"))
@@ -65,7 +65,7 @@ def test_min_norm_matches_world_coordinate_formulation(seed):
     assert np.linalg.norm(sol.forces - ref) <= 1e-4 * load_scale(problem)
 
 
-@settings(max_examples=150)
+@settings(max_examples=ci_examples(150, 60))
 @given(seeds)
 def test_pyramids_bracket_the_exact_cone(seed):
     problem = random_problem(seed, com_spread=1.1)
@@ -93,7 +93,7 @@ def test_pyramid_min_norm_qpsolvers_agrees_with_clarabel(seed):
     assert np.linalg.norm(a.forces - b.forces) <= 1e-5 * load_scale(problem)
 
 
-@settings(max_examples=150)
+@settings(max_examples=ci_examples(150, 80))
 @given(seeds)
 def test_every_infeasible_status_has_a_certificate_an_independent_check_accepts(seed):
     problem = random_problem(seed, com_spread=2.5, kinds=("point", "soft_finger", "surface"),
