@@ -183,17 +183,23 @@ class FeasibilityModel:
 
     Atoms: a point force per point contact and per surface vertex; a force and a torsional
     moment for a soft finger, whose cone is ``||(f_t / mu, m / gamma)|| <= fn``.  The
-    parameter is ``1 / mu``; the verdict reads the least-total-normal-force solve.
+    parameter is ``1 / mu``.  Two programs: the least total normal force (the attainment
+    test, and the verdict where the other has none) and the least common shift ``t`` of the
+    cones (:meth:`decide`), whose sign decides a level.
     """
 
-    def __init__(self, problem: fd.DistributionProblem) -> None:
+    def __init__(self, problem: fd.DistributionProblem, squeeze: bool = False) -> None:
         o = problem.reference_point
-        w = problem.wrench
+        w = np.zeros(6) if squeeze else problem.wrench
         self.inv_mu = cp.Parameter(nonneg=True)
         self.F = max(float(np.linalg.norm(w[:3])), 1e-300)
         self.atoms: list = []
         force_sum, moment_sum = 0, 0
-        common, plain, normal_total = [], [], 0
+        common, plain, shifted, bounded, normal_total = [], [], [], [], 0
+        self.t = cp.Variable()
+        n_atoms = sum(len(c.vertices) if c.type == "surface" else 1 for c in problem.contacts)
+        share = max(float(np.linalg.norm(w[:3])), float(np.linalg.norm(w[3:])),
+                    max((c.fn_min for c in problem.contacts), default=0.0), 1e-300) / n_atoms
         for c in problem.contacts:
             n = np.asarray(c.normal, dtype=float)
             t1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
@@ -212,6 +218,7 @@ class FeasibilityModel:
                     moment_sum = moment_sum + m * n
                     tangential = cp.hstack([tangential, m / c.torsion])
                 plain.append(cp.SOC(fn, tangential))
+                shifted.append(cp.SOC(fn + self.t * share, tangential))
                 self.atoms.append((f, m if c.type == "soft_finger" else None, n, T,
                                    getattr(c, "torsion", None)))
                 fn_contact = fn_contact + fn
@@ -219,10 +226,41 @@ class FeasibilityModel:
                 common.append(fn_contact >= c.fn_min)
             if math.isfinite(c.fn_max):
                 common.append(fn_contact <= c.fn_max)
+                bounded.append(fn_contact)
             normal_total = normal_total + fn_contact
         common += [force_sum + w[:3] == 0, moment_sum + w[3:] == 0]
         self.balance = common[-2:]
+        if squeeze:  # self-balanced forces, bounded contacts idle, unit total normal force
+            common = [c for c in common if not isinstance(c, cp.constraints.Inequality)]
+            common += [fn_c == 0 for fn_c in bounded] + [normal_total == 1.0]
+            self.F = 1.0
         self.least = cp.Problem(cp.Minimize(normal_total / self.F), [*common, *plain])
+        self.margin = cp.Problem(cp.Minimize(self.t), [*common, *shifted, self.t >= -1.0])
+
+    def decide(self, mu: float) -> bool | None:
+        """Feasibility at ``mu`` from the sign of ``t*(mu)``, the least shift of every cone
+        by ``t F / n_atoms`` that admits a distribution: continuous and decreasing in
+        ``mu`` with its root at ``mu*``, so the verdict is never a solver status read at
+        the threshold; the least-normal-force verdict when the solver has no answer."""
+        self.inv_mu.value = 1.0 / mu
+        try:
+            self.margin.solve(solver=cp.CLARABEL, **SOLVER_SETTINGS)
+        except cp.SolverError:
+            return self.feasible(mu)
+        if self.margin.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and \
+                self.t.value is not None:
+            if self.t.value <= 0.0:
+                return True
+            # t > 0 by rounding where the forces grow without bound (an infimum only
+            # approached: t* -> 0 like 1 / forces): a full-accuracy distribution decides
+            try:
+                self.least.solve(solver=cp.CLARABEL, **SOLVER_SETTINGS)
+            except cp.SolverError:
+                return False
+            return self.least.status == cp.OPTIMAL
+        if self.margin.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+            return False  # balance and limits alone cannot hold: no mu suffices
+        return self.feasible(mu)
 
     def feasible(self, mu: float) -> bool | None:
         """The solver's verdict at tight tolerances (its reduced-accuracy verdicts count:
@@ -253,8 +291,9 @@ def _cross(a: np.ndarray, f: cp.Variable) -> list:
 
 
 def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) -> Reference:
-    """Bisection of the feasibility problem on mu in [0, 1e8]; not attained when the least
-    total normal force grows tenfold between mu* + 1e-2 w and mu* + 1e-4 w."""
+    """Bisection on mu in [0, 1e8] of the sign of ``t*(mu)`` (:meth:`FeasibilityModel.decide`)
+    to ``tol`` relative; not attained when the least total normal force grows tenfold
+    between mu* + 1e-2 w and mu* + 1e-4 w (w = max(mu*, 1e-3))."""
     model = FeasibilityModel(problem)
     half_spaces = model.feasible(math.inf)
     if half_spaces is None:
@@ -262,16 +301,16 @@ def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) 
     if not half_spaces:
         return Reference("infeasible", None)
     hi = 1.0
-    while not model.feasible(hi):
+    while not model.decide(hi):
         hi *= 10.0
         if hi > 1e8:
             return Reference("infeasible", None)
     lo = 0.0
-    if model.feasible(1e-9):  # little friction is needed: bisect below 1e-9
+    if model.decide(1e-9):  # little friction is needed: bisect below 1e-9
         hi = 1e-9
     while hi - lo > tol * max(hi, 1e-3):
         mid = math.sqrt(lo * hi) if lo > 0 and hi > 4 * lo else 0.5 * (lo + hi)
-        ok = model.feasible(mid)
+        ok = model.decide(mid)
         if ok is None:  # a level the solver cannot decide: stop with the bracket
             break
         lo, hi = (lo, mid) if ok else (mid, hi)
@@ -279,6 +318,18 @@ def reference_min_friction(problem: fd.DistributionProblem, tol: float = 1e-10) 
     width = max(mu, 1e-3)
     sums = [model.total_normal(mu + frac * width) for frac in (1e-2, 1e-4)]
     if sums[0] is not None and (sums[1] is None or sums[1] > 10.0 * sums[0]):
+        # the value approached: the least mu of a squeeze (a compact problem, attained),
+        # bisected the same way from the bracket's end down
+        squeeze = FeasibilityModel(problem, squeeze=True)
+        lo, hi = 0.0, mu
+        if squeeze.decide(hi):
+            while hi - lo > tol * max(hi, 1e-3):
+                mid = 0.5 * (lo + hi)
+                ok = squeeze.decide(mid)
+                if ok is None:
+                    break
+                lo, hi = (lo, mid) if ok else (mid, hi)
+            mu = hi
         return Reference("not_attained", mu)
     return Reference("optimal", mu)
 
@@ -315,9 +366,6 @@ def agreement_problem(i: int) -> fd.DistributionProblem:
                           com_spread=(0.5, 0.9, 1.3)[variant % 3])
 
 
-REFERENCE_RESOLUTION = 1e-7
-"""What the cvxpy reference resolves in every case: its Clarabel feasibility verdicts are
-fuzzy by ~1e-8 of the constraints, so its threshold by up to ~1e-7 in mu."""
 TOLERANCE = {"optimal": 1e-8, "not_attained": 1e-6}
 """|Δμ| / max(μ*, 1e-3) allowed.  An infimum only approached is a boundary case: the
 reference's bisection ends where the forces it needs (~ F / (μ - μ*)) defeat the solver."""
@@ -372,10 +420,8 @@ def _agreement(indices, tolerance: dict[str, float]) -> None:
 
 
 def test_agreement_with_independent_bisection_ci_sample():
-    # the Must-show tolerance is asserted by the 500-problem run; the CI sample asserts
-    # statuses, the failure budget and agreement to REFERENCE_RESOLUTION
-    _agreement(range(0, 500, 17), {k: max(v, REFERENCE_RESOLUTION) for k, v in
-                                    TOLERANCE.items()})
+    # 20 of the 500 (every 25th: each variant of agreement_problem), at the same tolerances
+    _agreement(range(0, 500, 25), TOLERANCE)
 
 
 @pytest.mark.slow
