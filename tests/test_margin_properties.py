@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 from checks import load_scale, wrench_residual
-from conftest import random_problem, seeds
+from conftest import ci_examples, random_problem, seeds
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -35,7 +35,7 @@ def check_distribution(problem: fd.DistributionProblem, sol: fd.Solution) -> Non
             problem)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=ci_examples(200, 50), deadline=None)
 @given(seed=seeds, kinds=KINDS, bounds=st.booleans(), cone=CONES)
 def test_fast_and_bisection_agree(seed, kinds, bounds, cone):
     problem = make(seed, kinds, bounds, cone)
