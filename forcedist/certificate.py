@@ -239,7 +239,7 @@ def certificate_value(
     return val
 
 
-CERT_REACH = 100.0
+CERT_REACH = 1e6
 """A certificate's value must exceed what its largest dual-cone violation could absorb over
 distributions carrying up to ``CERT_REACH x`` the load scale of normal force [-]."""
 
@@ -265,7 +265,7 @@ def verify_certificate(
     cert: Certificate,
     mu: np.ndarray | None = None,
     cone: ConeSpec | None = None,
-    rtol: float = 1e-7,
+    rtol: float = 1e-8,
 ) -> bool:
     """Check a certificate from closed-form dual cones (no solver involved).
 

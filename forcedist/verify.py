@@ -229,9 +229,17 @@ def _project_atom(v: np.ndarray, mu: float, torsion: float | None, spec: ConeSpe
     """A point of an atom's cone near its metric coordinates ``v = (ft1, ft2, fn[, m/gamma])``
     [N]: the Euclidean projection, except for the exact soft-finger cone (no closed form),
     whose tangential part ``(ft, m)`` is shrunk radially onto it."""
-    if mu <= 0.0:  # frictionless: only fn >= 0
+    if mu <= 0.0:  # frictionless: fn >= 0 (a soft finger keeps |m|/gamma <= fn)
         out = np.zeros_like(v)
-        out[2] = max(v[2], 0.0)
+        if torsion is None:
+            out[2] = max(v[2], 0.0)
+            return out
+        m, fn = float(v[3]), float(v[2])  # project (|m|, fn) onto the wedge |m| <= fn
+        if abs(m) <= fn:
+            out[2], out[3] = fn, m
+        elif abs(m) > -fn:
+            t = 0.5 * (abs(m) + fn)
+            out[2], out[3] = t, math.copysign(t, m)
         return out
     if spec.type == "exact" and math.isfinite(mu):
         fn = float(v[2])
@@ -304,8 +312,11 @@ def cone_distances(layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = N
     fn = v[off + 2]
     m = np.where(soft, v[np.minimum(off + 3, layout.nx - 1)], 0.0)
     out = np.zeros(len(layout.atoms))
-    plain = mu <= 0.0  # frictionless: only a push along the normal
-    out[plain] = np.sqrt(ft[plain] ** 2 + m[plain] ** 2 + np.minimum(fn[plain], 0.0) ** 2)
+    plain = mu <= 0.0  # frictionless: a push along the normal (soft: |m|/gamma <= fn, the
+    # limit mu -> 0+ of the ellipse)
+    out[plain] = np.hypot(ft[plain], np.where(
+        soft[plain], _wedge_distance(np.abs(m[plain]), fn[plain], np.ones(int(plain.sum()))),
+        np.minimum(fn[plain], 0.0)))
     exact = ~plain & np.isfinite(mu) & (layout.cone.type == "exact")
     if exact.any():
         d = _wedge_distance(ft[exact], fn[exact], mu[exact])

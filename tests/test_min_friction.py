@@ -474,8 +474,6 @@ def test_a_torsion_within_gamma_fn_needs_no_friction_in_the_reference():
     assert ref.status == "optimal" and ref.mu == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="verify.py treats a soft finger at mu = 0 as "
-                   "frictionless (m = 0): the gate rejects |m| <= gamma fn")
 def test_a_torsion_within_gamma_fn_needs_no_friction():
     sol = _min_friction(_twisted_soft_finger())
     assert sol.status == "optimal" and sol.mu_required == 0.0
