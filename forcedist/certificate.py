@@ -260,6 +260,23 @@ def dual_cone_gap(g: np.ndarray, mu: float, torsion: float | None, spec: ConeSpe
     return max(float(np.max(-(rays @ g))), 0.0)
 
 
+def dual_vectors(layout: Layout, cert: Certificate) -> list[np.ndarray]:
+    """Every atom's ``g_k = G_kᵀ y - (lower - upper) e_n - M_kᵀ (linear_lower -
+    linear_upper)``, which a valid certificate puts in the atom's dual cone."""
+    M, c_lo, _ = linear_rows(layout)
+    lam = cert.linear_lower - cert.linear_upper if len(c_lo) else np.zeros(0)
+    out = []
+    for k, a in enumerate(layout.atoms):
+        ci = layout.atom_contact[k]
+        g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
+        g[2] -= cert.lower[ci] - cert.upper[ci]
+        if len(lam):
+            o = layout.offsets[k]
+            g = g - M[:, o : o + a.size].T @ lam
+        out.append(g)
+    return out
+
+
 def verify_certificate(
     layout: Layout,
     cert: Certificate,
@@ -288,13 +305,7 @@ def verify_certificate(
         lam = cert.linear_lower - cert.linear_upper
         tol = max(tol, rtol * float(np.abs(M).max(initial=0.0)) * float(np.abs(lam).max()))
     worst = 0.0
-    for k, a in enumerate(layout.atoms):
-        ci = layout.atom_contact[k]
-        g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
-        g[2] -= cert.lower[ci] - cert.upper[ci]
-        if len(lam):
-            o = layout.offsets[k]
-            g -= M[:, o : o + a.size].T @ lam
+    for k, (a, g) in enumerate(zip(layout.atoms, dual_vectors(layout, cert), strict=True)):
         if not np.all(np.isfinite(g)) or not in_dual_cone(g, mus[k], a.torsion, spec, tol):
             return False
         worst = max(worst, dual_cone_gap(g, mus[k], a.torsion, spec))

@@ -17,10 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..certificate import Certificate, certificate_value, linear_rows
+from ..certificate import Certificate, certificate_value, dual_vectors, linear_rows
 from ..cones import _edge_directions, _facet_directions
 from ..layout import Layout
-from ..wrench import atom_wrench_matrix
 from .params import FEAS_TOL, FORCE_BOUND, ROUNDING_G
 
 
@@ -89,22 +88,6 @@ def _normal_needed(g: np.ndarray, torsion: float | None, layout: Layout, mu: flo
     return max(mu * s, gm)
 
 
-def _dual_vectors(layout: Layout, cert: Certificate) -> list[np.ndarray]:
-    """``g_k = G_kᵀ y - (lower - upper) e_n - M_kᵀ (linear_lower - linear_upper)``."""
-    M, c_lo, _ = linear_rows(layout)
-    lam = cert.linear_lower - cert.linear_upper if len(c_lo) else np.zeros(0)
-    out = []
-    for k, a in enumerate(layout.atoms):
-        ci = layout.atom_contact[k]
-        g = atom_wrench_matrix(a, layout.reference_point).T @ cert.y
-        g[2] -= cert.lower[ci] - cert.upper[ci]
-        if len(lam):
-            o = layout.offsets[k]
-            g = g - M[:, o : o + a.size].T @ lam
-        out.append(g)
-    return out
-
-
 def _value_terms(layout: Layout, cert: Certificate) -> tuple[float, float]:
     """The certificate's value [N] and the sum of its terms' magnitudes (rounding scale)."""
     value = certificate_value(layout, cert.y, cert.lower, cert.upper,
@@ -138,7 +121,7 @@ def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) 
     if not value > 1e-12 * terms:
         return -math.inf
     if mu is not None and math.isfinite(mu):
-        gs = _dual_vectors(layout, cert)
+        gs = dual_vectors(layout, cert)
         deficit = np.zeros(layout.n)
         for k, a in enumerate(layout.atoms):
             need = _normal_needed(gs[k], a.torsion, layout, mu) - float(gs[k][2])
@@ -157,7 +140,7 @@ def certified_level(layout: Layout, cert: Certificate, mu: float | None = None) 
             value, terms = _value_terms(layout, cert)
             if not value > 1e-12 * terms:
                 return -math.inf
-    gs = _dual_vectors(layout, cert)
+    gs = dual_vectors(layout, cert)
     levels = [_dual_level(g, a.torsion, layout) for g, a in zip(gs, layout.atoms, strict=True)]
     if mu is not None and math.isfinite(mu) and levels and min(levels) < mu:
         # atoms whose g_k is at rounding level (below ROUNDING_G of the largest) and just
