@@ -1,6 +1,6 @@
 """Tolerances and limits of the min_friction search (docs/design.md §min_friction)."""
 
-TOL = 1e-8
+TOL = 1e-9
 """Default relative bracket width: ``hi - lo <= TOL * max(hi, MU_FLOOR)``."""
 MU_FLOOR = 1e-3
 """Below this coefficient the bracket width is absolute (``TOL * MU_FLOOR``)."""
