@@ -91,10 +91,12 @@ class Backend(abc.ABC):
         in ``program``'s own units.  Never raises for a solver-side failure (a status
         instead); raises for a program this backend cannot take."""
         self.check(program)
-        scaling = Scaling.of(program)
+        return self.second_scaling(program, self._solve_scaled(program, Scaling.of(program)))
+
+    def _solve_scaled(self, program: ConicProgram, scaling: Scaling) -> RawResult:
+        """Solve ``program`` under ``scaling``, polish, and map the answer back."""
         scaled = scaling.apply(program)
-        raw = scaling.unscale(refined(scaled, self._solve(scaled)))
-        return self.second_scaling(program, raw)
+        return scaling.unscale(refined(scaled, self._solve(scaled)))
 
     def second_scaling(self, program: ConicProgram, raw: RawResult) -> RawResult:
         """``raw`` (a reduced-accuracy answer of the Ruiz-equilibrated ``program``), or the
@@ -102,9 +104,7 @@ class Backend(abc.ABC):
         that one reaches full accuracy; a full-accuracy ``raw`` is returned as it is."""
         if raw.status != "inaccurate":
             return raw
-        uniform = Scaling.uniform(program)
-        scaled = uniform.apply(program)
-        again = uniform.unscale(refined(scaled, self._solve(scaled)))
+        again = self._solve_scaled(program, Scaling.uniform(program))
         if again.status in ("optimal", "infeasible", "unbounded"):
             again.solve_time_s += raw.solve_time_s
             return again
@@ -207,7 +207,7 @@ class ScaledPersistent(PersistentSolver):
             p.q if q is None else np.asarray(q, float),
             p.A if A is None else sp.csc_matrix(A), p.b if b is None else np.asarray(b, float),
             p.cones, p.tolerance, p.scale)
-        if not (_same_pattern(new.A, p.A) and _same_pattern(new.P, p.P)):
+        if not (same_structure(new.A, p.A) and same_structure(new.P, p.P)):
             self._reset(new)
             return
         self.update_values(A=None if A is None else new.A.data, b=new.b if b is not None else None,
@@ -253,7 +253,8 @@ class ScaledPersistent(PersistentSolver):
         return self._backend.second_scaling(self.program, raw)
 
 
-def _same_pattern(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
+def same_structure(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
+    """True when two CSC matrices have the same shape and stored pattern."""
     return (M.shape == N.shape and np.array_equal(M.indptr, N.indptr)
             and np.array_equal(M.indices, N.indices))
 

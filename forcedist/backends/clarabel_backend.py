@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..conic import ConicProgram
-from .base import Backend, PersistentSolver, RawResult, csc_with_values
+from .base import Backend, PersistentSolver, RawResult, csc_with_values, same_structure
 
 _STATUS = {
     "Solved": ("optimal", "optimal"),
@@ -127,8 +127,8 @@ class ClarabelPersistent(PersistentSolver):
             p.P if P is None else sp.csc_matrix(P), p.q if q is None else np.asarray(q, float),
             p.A if A is None else sp.csc_matrix(A), p.b if b is None else np.asarray(b, float),
             p.cones, p.tolerance)
-        if self._solver is None or not (_same_structure(new.A, p.A)
-                                        and _same_structure(new.P, p.P)):
+        if self._solver is None or not (same_structure(new.A, p.A)
+                                        and same_structure(new.P, p.P)):
             self._program = new
             self._solver, self._error = _new_solver(new, self._cones, True)
             return
@@ -175,8 +175,3 @@ class ClarabelPersistent(PersistentSolver):
 
     def solve(self) -> RawResult:
         return _result(self._solver, time.perf_counter(), self._error)
-
-
-def _same_structure(M: sp.csc_matrix, N: sp.csc_matrix) -> bool:
-    return (M.shape == N.shape and np.array_equal(M.indptr, N.indptr)
-            and np.array_equal(M.indices, N.indices))
