@@ -297,29 +297,49 @@ class Layout:
         order of one :func:`~forcedist.cones.add_cone` per atom).
         """
         spec = cone or self.cone
-        parts: dict[str, tuple[list, list, list, list[int]]] = {}
-        start = {"zero": 0, "nonneg": 0, "soc": 0}
-        for k, a in enumerate(self.atoms):
-            mu_k = a.mu if mu is None else float(mu[self.atom_contact[k]])
-            o = int(self.offsets[k])
-            for kind, (rr, cc, vv), height in _cone_triplets(mu_k, a.torsion, spec):
-                R, C, V, dims = parts.setdefault(kind, ([], [], [], []))
-                R.append(rr + start[kind])
-                C.append(cc + o)
-                V.append(vv)
-                dims.append(height)
-                start[kind] += height
+        na = len(self.atoms)
+        if mu is None:
+            mus = [a.mu for a in self.atoms]
+        else:
+            mu_c = np.asarray(mu, dtype=float)
+            mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
+        keys = [(m, a.torsion) for m, a in zip(mus, self.atoms, strict=True)]
+        # atoms grouped by their (mu, torsion): one cached triplet pattern per group
+        groups: dict[tuple, list[int]] = {}
+        for k, key in enumerate(keys):
+            groups.setdefault(key, []).append(k)
+        height = {kind: np.zeros(na, dtype=int) for kind in ("zero", "nonneg", "soc")}
+        patterns = {}
+        for key, members in groups.items():
+            pattern = _cone_triplets(float(key[0]), key[1], spec)
+            patterns[key] = pattern
+            idx = np.asarray(members, dtype=int)
+            for kind, _, h in pattern:
+                height[kind][idx] += h
+        start = {kind: np.cumsum(h) - h for kind, h in height.items()}
+        parts: dict[str, tuple[list, list, list]] = {}
+        for key, members in groups.items():
+            idx = np.asarray(members, dtype=int)
+            base = {kind: start[kind][idx].copy() for kind in start}
+            off = self.offsets[idx]
+            for kind, (rr, cc, vv), h in patterns[key]:
+                R, C, V = parts.setdefault(kind, ([], [], []))
+                R.append((base[kind][:, None] + rr[None, :]).ravel())
+                C.append((off[:, None] + cc[None, :]).ravel())
+                V.append(np.broadcast_to(vv, (idx.size, vv.size)).ravel())
+                base[kind] += h  # a second block of the same kind follows the first
         for kind in ("zero", "nonneg", "soc"):
             if kind not in parts:
                 continue
-            R, C, V, dims = parts[kind]
-            merged = dims if kind == "soc" else [sum(dims)]
+            R, C, V = parts[kind]
+            total = int(height[kind].sum())
+            merged = _soc_dims(patterns, keys) if kind == "soc" else [total]
             builder.add_in_cone_triplets(
                 kind,
                 np.concatenate(R),
                 np.concatenate(C),
                 np.concatenate(V),
-                np.zeros(start[kind]),
+                np.zeros(total),
                 merged,
             )
 
@@ -402,6 +422,14 @@ class Layout:
             o = self.offsets[k]
             x[o : o + 3] = a.frame.T @ forces[ci] / counts[ci]
         return x
+
+
+def _soc_dims(patterns: dict, keys: list) -> list[int]:
+    """The second-order cone dimensions in atom order (each atom's blocks in its order)."""
+    per_key = {
+        key: [h for kind, _, h in pattern if kind == "soc"] for key, pattern in patterns.items()
+    }
+    return [h for key in keys for h in per_key[key]]
 
 
 def _add_in_cone(builder: ProgramBuilder, kind: str, D: Any, d: np.ndarray) -> None:

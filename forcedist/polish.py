@@ -71,17 +71,15 @@ class _Cones:
 
     @classmethod
     def of(cls, program: ConicProgram) -> _Cones:
-        kinds = [c.kind for c in program.cones]
+        kinds = np.array([c.kind for c in program.cones], dtype=object)
         dims = np.array([c.dim for c in program.cones], dtype=int)
         starts = np.concatenate([[0], np.cumsum(dims)[:-1]]).astype(int)
+        row_kind = np.repeat(kinds, dims)  # the kind of every row
 
         def rows(kind: str) -> np.ndarray:
-            sel = [i for i, k in enumerate(kinds) if k == kind]
-            if not sel:
-                return np.zeros(0, dtype=int)
-            return np.concatenate([np.arange(starts[i], starts[i] + dims[i]) for i in sel])
+            return np.flatnonzero(row_kind == kind)
 
-        soc = np.array([i for i, k in enumerate(kinds) if k == "soc"], dtype=int)
+        soc = np.flatnonzero(kinds == "soc")
         soc_dim = dims[soc]
         return cls(
             rows("zero"),
@@ -90,7 +88,7 @@ class _Cones:
             soc_dim,
             rows("soc"),
             np.repeat(np.arange(len(soc)), soc_dim).astype(int),
-            any(k not in ("zero", "nonneg", "soc") for k in kinds),
+            bool(np.any((kinds != "zero") & (kinds != "nonneg") & (kinds != "soc"))),
         )
 
     def norms(self, v: np.ndarray) -> np.ndarray:

@@ -37,28 +37,19 @@ BETA_LIMITS = (1e-150, 1e150)
 
 def _block_ids(program: ConicProgram) -> np.ndarray:
     """Row -> block id: each row of a zero/nonneg cone its own block, each soc/pow3 cone one."""
-    ids = np.empty(program.b.shape[0], dtype=np.int64)
-    row = 0
-    nxt = 0
-    for c in program.cones:
-        if c.kind in ("zero", "nonneg"):
-            ids[row : row + c.dim] = np.arange(nxt, nxt + c.dim)
-            nxt += c.dim
-        else:
-            ids[row : row + c.dim] = nxt
-            nxt += 1
-        row += c.dim
-    return ids
+    dims = np.array([c.dim for c in program.cones], dtype=np.int64)
+    single = np.array([c.kind in ("zero", "nonneg") for c in program.cones], dtype=bool)
+    first = np.zeros(program.b.shape[0], dtype=np.int64)  # 1 where a block starts
+    starts = np.cumsum(dims) - dims
+    first[starts[~single]] = 1
+    first[np.repeat(single, dims)] = 1
+    return np.cumsum(first) - 1
 
 
 def _zero_rows(program: ConicProgram) -> np.ndarray:
-    mask = np.zeros(program.b.shape[0], dtype=bool)
-    row = 0
-    for c in program.cones:
-        if c.kind == "zero":
-            mask[row : row + c.dim] = True
-        row += c.dim
-    return mask
+    dims = np.array([c.dim for c in program.cones], dtype=np.int64)
+    zero = np.array([c.kind == "zero" for c in program.cones], dtype=bool)
+    return np.repeat(zero, dims)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import operator
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -149,24 +150,27 @@ KEEP_STRUCTURES = 4
 _LOCK = threading.Lock()
 
 
-_FIELDS: dict[type, tuple[str, ...]] = {}
+_GETTERS: dict[type, Callable[[Any], tuple]] = {}
 
 
-def _array_fields(cls: type) -> tuple[str, ...]:
-    names = _FIELDS.get(cls)
-    if names is None:
-        names = _FIELDS[cls] = tuple(f.name for f in dataclasses.fields(cls))
-    return names
+def _fields_of(cls: type) -> Callable[[Any], tuple]:
+    """One ``attrgetter`` of every field of the dataclass ``cls`` (a tuple of values)."""
+    getter = _GETTERS.get(cls)
+    if getter is None:
+        names = [f.name for f in dataclasses.fields(cls)]
+        one = operator.attrgetter(*names)
+        getter = _GETTERS[cls] = one if len(names) > 1 else (lambda item: (one(item),))
+    return getter
 
 
 def _arrays(items: tuple) -> tuple:
     """The bytes of every array field of ``items`` (dataclasses), in order."""
-    out = []
+    out: list[bytes] = []
+    keep = out.append
     for item in items:
-        for name in _array_fields(type(item)):
-            value = getattr(item, name)
+        for value in _fields_of(type(item))(item):
             if isinstance(value, np.ndarray):
-                out.append(value.tobytes())
+                keep(value.tobytes())
     return tuple(out)
 
 
