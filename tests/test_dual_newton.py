@@ -1,9 +1,9 @@
 """The batched dual Newton route of ``solve_many`` (docs/design.md §30.4).
 
 Its answers are checked against the interior-point route it replaces (Clarabel through
-``forcedist.solve(fast_path=False)``): forces, equilibrium duals and status; its KKT
-certificate against the problem data; and every refusal falls back to the exact solver and
-says so.
+``forcedist.solve(fast_path=False, polish="active-set")``): forces, equilibrium duals and
+status; its KKT certificate against the problem data; and every refusal falls back to the
+exact solver and says so.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def test_newton_answers_equal_clarabel(path, push):
     routes = [s.info["batch"] for s in many]
     assert routes.count(batch.ROUTE_NEWTON) >= 12  # the mix really leaves the cones
     for s, q in zip(many, probs, strict=True):
-        ref = fd.solve(q, fast_path=False)
+        ref = fd.solve(q, fast_path=False, polish="active-set")
         _agree(s, ref)
         if s.info["batch"] == batch.ROUTE_NEWTON:
             assert s.solver == batch.NEWTON_LABEL and s.info["solves"] == 0
@@ -164,7 +164,7 @@ def test_random_stances_agree_with_clarabel(n, mu, tilt, push, seed):
         loads.append(w)
     probs = [_with_load(base, w) for w in loads]
     for s, q in zip(fd.solve_many(probs), probs, strict=True):
-        ref = fd.solve(q, fast_path=False)
+        ref = fd.solve(q, fast_path=False, polish="active-set")
         if ref.status == "inaccurate" or s.status == "inaccurate":
             continue  # (neither route claims an answer then)
         _agree(s, ref)

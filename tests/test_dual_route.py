@@ -2,8 +2,8 @@
 
 A ``min_norm`` load whose least-norm point leaves a cone is solved by the dual Newton
 method before the interior-point solver.  Its answers are checked against that solver
-(``fast_path=False``: forces, equilibrium duals, status) over scales, friction
-coefficients, rank-deficient layouts, an unloaded contact and infeasible loads, and
+(``fast_path=False``, active-set polish: forces, equilibrium duals, status) over scales,
+friction coefficients, rank-deficient layouts, an unloaded contact and infeasible loads, and
 against the independent check of ``reference.py``; every refusal falls back to the solver.
 """
 
@@ -99,7 +99,7 @@ def test_distributor_misses_equal_the_interior_point_route(kind, mu, load, lengt
     import strategies as strat
 
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)
-    on, off = fd.Distributor(base), fd.Distributor(base, fast_path=False)
+    on, off = fd.Distributor(base), fd.Distributor(base, fast_path=False, polish="active-set")
     for k, w in enumerate(_loads(base, mu, length, seed)):
         got, want = on.solve(wrench=w), off.solve(wrench=w)
         assert off.last_route == "solver" and want.solver == "clarabel"
@@ -110,7 +110,9 @@ def test_distributor_misses_equal_the_interior_point_route(kind, mu, load, lengt
             assert on.last_route == "dual-newton" and got.status == "optimal"
             v = ref.check_distribution(ref.Geometry.of(q), got)
             assert v.ok(), v.describe()
-        if k == 7 and kind != "apex":  # a pull away from the ground (the apex has a ceiling)
+        # a pull away from the ground (the apex has a ceiling; at mu = 50 friction on the
+        # ring's tilted normals can hold a pull: checked feasible by reference.py)
+        if k == 7 and kind != "apex" and mu <= 5.0:
             assert got.status != "optimal" and want.status != "optimal"
 
 
@@ -145,9 +147,9 @@ def test_quadruped_miss_is_certified_and_reported():
     assert np.array_equal(again.forces, sol.forces) and np.all(np.isfinite(sol.margins))
     assert np.allclose(sol.layout.w, w, rtol=0, atol=0)
     # fast_path=False keeps meaning the interior-point solver, no shortcut
-    off = fd.Distributor(p, fast_path=False)
+    off = fd.Distributor(p, fast_path=False, polish="active-set")
     assert off.solve(wrench=w).solver == "clarabel" and off.last_route == "solver"
-    assert fd.solve(_with_load(p, w), fast_path=False).solver == "clarabel"
+    assert fd.solve(_with_load(p, w), fast_path=False, polish="active-set").solver == "clarabel"
     assert fd.solve(_with_load(p, w)).solver == NEWTON_LABEL
 
 
@@ -162,7 +164,7 @@ def test_nearby_loads_start_warm():
     assert kernel is not None and kernel.start(near) is kernel.last_lam
     second = d.solve(wrench=near)
     assert second.info["newton_iterations"] < first.info["newton_iterations"]
-    _agree(second, fd.Distributor(p, fast_path=False).solve(wrench=near))
+    _agree(second, fd.Distributor(p, fast_path=False, polish="active-set").solve(wrench=near))
     far = _push(p, 0.38, 2.5)
     assert kernel.start(far) is not kernel.last_lam
 
@@ -175,7 +177,7 @@ def test_uncertified_loads_fall_back_to_the_solver(monkeypatch):
     w = _push(p, 0.38, 0.3)
     sol = d.solve(wrench=w)
     assert d.last_route == "solver" and sol.solver == "clarabel"
-    _agree(sol, fd.Distributor(p, fast_path=False).solve(wrench=w))
+    _agree(sol, fd.Distributor(p, fast_path=False, polish="active-set").solve(wrench=w))
 
 
 def test_layouts_outside_the_method_keep_the_solver():

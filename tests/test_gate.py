@@ -250,7 +250,9 @@ def test_almost_solved_is_recovered_and_verified_or_reported_inaccurate(monkeypa
     monkeypatch.setattr(fsolve, "get_backend", lambda name=None: backend)
     for name in ("quadruped_flat.toml", "three_finger_grasp.toml"):
         problem = fd.load_problem(PROBLEMS / name)
-        sol = fd.solve(problem, fast_path=False)  # the solver route (no closed form)
+        sol = fd.solve(
+            problem, fast_path=False, polish="active-set"
+        )  # the solver route (no closed form)
         assert sol.status in ("optimal", "inaccurate")
         if noise == 0.0:  # the almost-solution verifies as it is, or once polished
             assert sol.status == "optimal"
@@ -272,7 +274,9 @@ def test_a_foreign_exception_in_any_solver_call_becomes_solver_error(monkeypatch
             raise RuntimeError("solver exploded")
 
     monkeypatch.setattr(cb.clarabel, "DefaultSolver", Boom)
-    sol = fd.solve(fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False)
+    sol = fd.solve(
+        fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False, polish="active-set"
+    )
     assert sol.status == "solver_error" and "solver exploded" in sol.message
 
 
@@ -315,7 +319,9 @@ def test_an_unverifiable_infeasible_claim_is_undecided(monkeypatch):
 
     backend = Liar(None)
     monkeypatch.setattr(fsolve, "get_backend", lambda name=None: backend)
-    sol = fd.solve(fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False)
+    sol = fd.solve(
+        fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False, polish="active-set"
+    )
     # the tighter re-solve finds the verified distribution; without it: undecided
     assert sol.status == "optimal"
     Liar.calls = -10  # every solve lies now
@@ -324,7 +330,9 @@ def test_an_unverifiable_infeasible_claim_is_undecided(monkeypatch):
         "_solve",
         lambda self, p: RawResult("infeasible", None, float("nan"), 0.0, "PrimalInfeasible"),
     )
-    sol = fd.solve(fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False)
+    sol = fd.solve(
+        fd.load_problem(PROBLEMS / "quadruped_flat.toml"), fast_path=False, polish="active-set"
+    )
     assert sol.status == "inaccurate" and "undecided" in sol.message
 
 

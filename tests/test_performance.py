@@ -115,7 +115,7 @@ def test_program_memory_is_linear_in_the_contacts():
 @pytest.mark.parametrize("n", [1000, 5000])
 def test_large_ring_solves_and_agrees_with_the_closed_form(n):
     p = ring(n, lateral=150.0)
-    exact = fd.solve(p, fast_path=False)
+    exact = fd.solve(p, fast_path=False, polish="active-set")
     fast = fd.solve(p)
     assert exact.status == fast.status == "optimal"
     assert fast.solver == SOLVER_LABEL
@@ -141,7 +141,10 @@ def test_min_peak_builds_with_sparse_caps():
 def test_closed_form_equals_clarabel_hit_or_miss(frac, theta, kind):
     """Whichever route is taken, the answer is Clarabel's: forces and equilibrium duals."""
     p = _with_load(fd.load_problem(QUAD), _push(frac, theta))
-    fast, exact = fd.solve(p, cone=kind), fd.solve(p, cone=kind, fast_path=False)
+    fast, exact = (
+        fd.solve(p, cone=kind),
+        fd.solve(p, cone=kind, fast_path=False, polish="active-set"),
+    )
     assert exact.solver == "clarabel"
     if exact.status != "optimal":
         assert fast.status == exact.status
@@ -159,7 +162,10 @@ def test_fast_path_is_hit_for_a_vertical_load_and_missed_for_a_large_push():
     assert d.solve().solver == SOLVER_LABEL and d.last_route == "closed-form"
     miss = d.solve(wrench=_push(0.38, 0.3))
     assert miss.solver == NEWTON_LABEL and d.last_route == "dual-newton"
-    assert fd.Distributor(fd.load_problem(QUAD), fast_path=False).solve().solver == "clarabel"
+    assert (
+        fd.Distributor(fd.load_problem(QUAD), fast_path=False, polish="active-set").solve().solver
+        == "clarabel"
+    )
 
 
 def test_rank_deficient_grasp_two_fingers():
@@ -176,7 +182,7 @@ def test_rank_deficient_grasp_two_fingers():
     lay = Layout(p)
     least = LeastNorm.of(lay)
     assert least.rank == 5
-    fast, exact = fd.solve(p), fd.solve(p, fast_path=False)
+    fast, exact = fd.solve(p), fd.solve(p, fast_path=False, polish="active-set")
     assert exact.status == fast.status
     if exact.ok:
         assert np.allclose(fast.forces, exact.forces, atol=1e-7)
@@ -214,7 +220,7 @@ def test_soft_finger_torsion_weight_in_the_closed_form():
         for i, t in enumerate((0.0, 2.1, 4.2))
     )
     p = fd.DistributionProblem(contacts=fingers, body=fd.Body(mass=0.2))
-    fast, exact = fd.solve(p), fd.solve(p, fast_path=False)
+    fast, exact = fd.solve(p), fd.solve(p, fast_path=False, polish="active-set")
     assert exact.ok and fast.ok
     assert np.allclose(fast.forces, exact.forces, atol=1e-7)
     assert np.allclose(fast.moments, exact.moments, atol=1e-8)
@@ -226,7 +232,9 @@ def test_track_fast_path_in_the_distributor():
     d = fd.Distributor(p, objective="track", reference=ref)
     w = _push(0.05, 1.0)
     fast = d.solve(wrench=w)
-    exact = fd.solve(_with_load(p, w), objective="track", reference=ref, fast_path=False)
+    exact = fd.solve(
+        _with_load(p, w), objective="track", reference=ref, fast_path=False, polish="active-set"
+    )
     assert fast.solver == SOLVER_LABEL
     assert np.abs(fast.forces - exact.forces).max() <= 1e-7 * np.abs(exact.forces).max()
 
@@ -402,7 +410,7 @@ def test_distributor_alternating_hits_and_misses_match_solve(newton):
     for k, w in enumerate([_push(0.05, 0.1), _push(0.38, 1.0), _push(0.05, 2.0), _push(0.38, 4.0)]):
         got = d.solve(wrench=w)
         assert d.last_route == ("closed-form" if k % 2 == 0 else miss)
-        want = fd.solve(_with_load(p, w), fast_path=False)
+        want = fd.solve(_with_load(p, w), fast_path=False, polish="active-set")
         assert np.abs(got.forces - want.forces).max() <= 1e-7 * np.abs(want.forces).max()
 
 
@@ -477,7 +485,7 @@ def test_lean_cone_test_never_accepts_what_the_full_test_refuses(scale, k, seed)
 def test_quick_gate_passes_only_where_the_gate_passes(frac, theta):
     from forcedist.verify import admissibility, quick_gate
 
-    d = fd.Distributor(fd.load_problem(QUAD), fast_path=False)
+    d = fd.Distributor(fd.load_problem(QUAD), fast_path=False, polish="active-set")
     sol = d.solve(wrench=_push(frac, theta))
     if sol.x is None:
         return

@@ -83,14 +83,16 @@ def test_fused_test_accepts_only_what_the_general_tests_accept(n, seed, steps):
     t = float(np.nextafter(t, np.inf)) if steps > 0 else t
     for _ in range(abs(steps)):  # ulps either side of the edge
         t = float(np.nextafter(t, np.inf if steps > 0 else -np.inf))
-    for tt in (t, 0.5 * t, 0.0):
+    for tt in (t, 0.5 * t, 0.0, 1.0, 0.5 + 0.5 * t):
         w = w_in + tt * (w_out - w_in)
         lay = d.layout.with_wrench(w)
         got = _fused_only(kernel, lay)
         want = kernel._solve(lay, 0.0)
         if got is _GENERAL:
             continue
-        assert got is not None  # the fused test says "hit" or defers, never "miss"
+        if got is None:  # a clear miss of a program cone: the general test refuses too
+            assert want is None and tt > t
+            continue
         x = got.x
         # (the general test may refuse an accepted point by a last ulp: math.hypot against
         # numpy's, ||x|| by hypot against sqrt(x @ x); the guarantee is the three below)
@@ -102,6 +104,24 @@ def test_fused_test_accepts_only_what_the_general_tests_accept(n, seed, steps):
         np.testing.assert_array_equal(x, want.x)
         np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-13 * 100.0)
         assert got.info["solves"] == 0 and got.info["admissibility"].passed
+
+
+def test_a_clear_miss_is_final_and_a_near_miss_defers():
+    """A push far outside the cones is refused by the fused test itself (no general
+    test after it); one a few ulps past the edge goes on to the general test.
+    """
+    p = _stance(4, 3)
+    d = fd.Distributor(p)
+    kernel = d._kernel
+    w_in = np.array([0, 0, -100.0, 0, 0, 0])
+    w_out = w_in + np.array([90.0, 40.0, 0.0, 0.0, 0.0, 0.0])
+    far = d.layout.with_wrench(w_out)
+    assert _fused_only(kernel, far) is None and kernel._solve(far, 0.0) is None
+    t = _edge(d, w_in, w_out)
+    for _ in range(3):
+        t = float(np.nextafter(t, np.inf))
+    near = d.layout.with_wrench(w_in + t * (w_out - w_in))
+    assert _fused_only(kernel, near) is _GENERAL
 
 
 def test_fused_route_takes_the_shipped_hit_and_equals_solve():

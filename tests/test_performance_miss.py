@@ -41,7 +41,7 @@ def _recorded(cone: str | None, loads: list[np.ndarray]) -> list[tuple]:
         seen.append((program, x.copy(), z.copy()))
         return real(program, x, z)
 
-    d = fd.Distributor(fd.load_problem(QUAD).with_cone(cone), fast_path=False)
+    d = fd.Distributor(fd.load_problem(QUAD).with_cone(cone), fast_path=False, polish="active-set")
     base.polish = spy
     try:
         for w in loads:
@@ -136,7 +136,10 @@ def _same_solution(got: fd.Solution, want: fd.Solution) -> None:
 def test_template_solution_equals_the_gated_solution(theta):
     """The Distributor's lean solver-route Solution is the general route's, field by field."""
     p = fd.load_problem(QUAD)
-    lean, plain = fd.Distributor(p, fast_path=False), fd.Distributor(p, fast_path=False)
+    lean, plain = (
+        fd.Distributor(p, fast_path=False, polish="active-set"),
+        fd.Distributor(p, fast_path=False, polish="active-set"),
+    )
     plain._solved = None  # the general route: outcome, gate, solution_of
     w = _push(0.38, theta)
     got, want = lean.solve(wrench=w), plain.solve(wrench=w)
@@ -157,5 +160,5 @@ def test_one_shot_with_kept_equilibration_equals_a_rebuilt_solve(theta):
     assert first.status == again.status == "optimal"
     np.testing.assert_allclose(again.forces, first.forces, rtol=0, atol=1e-9 * MG)
     assert again.info["admissibility"].passed
-    dist = fd.Distributor(p, fast_path=False).solve(wrench=w)
+    dist = fd.Distributor(p, fast_path=False, polish="active-set").solve(wrench=w)
     np.testing.assert_allclose(again.forces, dist.forces, rtol=0, atol=1e-9 * MG)

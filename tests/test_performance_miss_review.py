@@ -182,7 +182,7 @@ def test_polish_kernel_on_degenerate_programs(seed):
         seen.append((program, x.copy(), z.copy()))
         return real(program, x, z)
 
-    d = fd.Distributor(p, fast_path=False)
+    d = fd.Distributor(p, fast_path=False, polish="active-set")
     base.polish = spy
     try:
         for _ in range(5):
@@ -209,7 +209,7 @@ def test_polish_kernel_on_degenerate_programs(seed):
 def test_polish_kernel_follows_moved_contacts():
     """A moved contact gives new matrices: a new kernel, never the old one's blocks."""
     p = random_problem(3, n=4)
-    d = fd.Distributor(p, fast_path=False)
+    d = fd.Distributor(p, fast_path=False, polish="active-set")
     w = p.wrench.copy()
     w[:2] += 0.4 * abs(w[2])
     d.solve(wrench=w)
@@ -219,14 +219,14 @@ def test_polish_kernel_follows_moved_contacts():
     after = pm.PolishKernel.of(d._persistent._inner.program)
     assert before is not None and after is not None and after is not before
     np.testing.assert_array_equal(after.A, d._persistent._inner.program.A.toarray())
-    fresh = fd.Distributor(d.problem, fast_path=False).solve(wrench=w)
+    fresh = fd.Distributor(d.problem, fast_path=False, polish="active-set").solve(wrench=w)
     assert got.status == fresh.status == "optimal"
     np.testing.assert_allclose(got.forces, fresh.forces, rtol=0, atol=1e-9 * abs(w[2]))
 
 
 def test_polish_kernel_evicts_its_oldest_active_set():
     p = random_problem(5, n=4)
-    d = fd.Distributor(p.with_cone("pyramid"), fast_path=False)
+    d = fd.Distributor(p.with_cone("pyramid"), fast_path=False, polish="active-set")
     d.solve(wrench=p.wrench)
     kernel = pm.PolishKernel.of(d._persistent._inner.program)
     assert kernel is not None
@@ -265,7 +265,10 @@ def test_template_solutions_survive_a_reused_distributor():
         c0 = p.contacts[0]  # a contact that cannot help: unloaded (margin atan(mu))
         down = dataclasses.replace(c0, normal=np.array([0.0, 0.2, -1.0]) / math.hypot(0.2, 1.0))
         p = p.replace(contacts=(down, *p.contacts[1:]))
-        lean, plain = fd.Distributor(p, fast_path=False), fd.Distributor(p, fast_path=False)
+        lean, plain = (
+            fd.Distributor(p, fast_path=False, polish="active-set"),
+            fd.Distributor(p, fast_path=False, polish="active-set"),
+        )
         plain._solved = None  # the general route: outcome, gate, solution_of
         rng = np.random.default_rng(2)
         pos0 = np.array([c.position for c in p.contacts])
@@ -276,7 +279,9 @@ def test_template_solutions_survive_a_reused_distributor():
             w *= 10.0 ** rng.uniform(-3, 6)
             pos = pos0 + rng.normal(0.0, 0.01, pos0.shape) if j % 2 else None
             got, want = lean.solve(wrench=w, positions=pos), plain.solve(wrench=w, positions=pos)
-            fresh = fd.Distributor(lean.problem, fast_path=False).solve(wrench=w)
+            fresh = fd.Distributor(lean.problem, fast_path=False, polish="active-set").solve(
+                wrench=w
+            )
             kept.append((got, want, fresh, w))
     finally:
         fsolver.SolvedKernel.solution = real  # type: ignore[method-assign]
@@ -304,10 +309,10 @@ def test_kept_equilibration_across_load_scales_and_structures(objective, cone):
             body = fd.Body(mass=0.0, point=p.reference_point, wrench=p.wrench * s)
             calls.append(p.replace(body=body))
     fsolver.clear_structures()
-    got = [fd.solve(prob, fast_path=False) for prob in calls]
+    got = [fd.solve(prob, fast_path=False, polish="active-set") for prob in calls]
     for prob, sol in zip(calls, got, strict=True):
         fsolver.clear_structures()
-        want = fd.solve(prob, fast_path=False)
+        want = fd.solve(prob, fast_path=False, polish="active-set")
         assert sol.status == want.status == "optimal"
         F = float(np.abs(want.forces).max())
         np.testing.assert_allclose(sol.forces, want.forces, rtol=0, atol=1e-7 * F)

@@ -74,7 +74,7 @@ def test_closed_form_jacobian_from_the_kept_factorisation(name: str, cone: str) 
 def test_solver_route_caches_one_factorisation_per_active_set() -> None:
     """Pyramids: the KKT matrix depends on the active set only; twenty loads, one LU."""
     p = fd.load_problem(PROBLEMS / "hexapod_tripod_slope.toml").with_cone("pyramid")
-    dist = fd.Distributor(p, fast_path=False)
+    dist = fd.Distributor(p, fast_path=False, polish="active-set")
     rng = np.random.default_rng(2)
     loads = [p.wrench * (1 + 0.01 * rng.uniform(-1, 1)) for _ in range(5)]
     for i, w in enumerate(loads):

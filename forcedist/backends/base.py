@@ -149,18 +149,27 @@ class Backend(abc.ABC):
         self.check(program)
         return self.second_scaling(program, self._solve_scaled(program, Scaling.of(program)))
 
-    def solve_kept(self, program: ConicProgram, kept: KeptScaling) -> RawResult:
+    def solve_kept(
+        self, program: ConicProgram, kept: KeptScaling, polish: bool = True
+    ) -> RawResult:
         """:meth:`solve` of a ``program`` that differs from ``kept``'s only in ``b`` and ``q``.
 
         The equilibration and the scaled matrices are ``kept``'s (:meth:`KeptScaling.scaled`,
         as a persistent solver keeps them); a fresh solve otherwise.  The caller has
-        :meth:`check` ed the program's structure.
+        :meth:`check` ed the program's structure.  ``polish``: whether a claimed optimum
+        gets the active-set polish (:func:`refined`; a caller that refines it otherwise
+        turns it off).
         """
         if not kept.fits(program):
-            return self.solve(program)
+            if polish:
+                return self.solve(program)
+            return self.second_scaling(
+                program, self._solve_scaled(program, Scaling.of(program), False), False
+            )
         sc, scaled = kept.scaled(program)
-        raw = sc.unscale(refined(scaled, self._solve(scaled)))
-        return self.second_scaling(program, raw)
+        inner = self._solve(scaled)
+        raw = sc.unscale(refined(scaled, inner) if polish else inner)
+        return self.second_scaling(program, raw, polish)
 
     def _solve_scaled(
         self, program: ConicProgram, scaling: Scaling, polish: bool = True

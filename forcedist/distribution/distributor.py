@@ -21,6 +21,7 @@ from .objectives import get_objective
 from .problem import DistributionProblem
 from .solver import (
     FAST_OBJECTIVES,
+    POLISHES,
     ClosedFormKernel,
     EquilibriumDuals,
     NewtonKernel,
@@ -56,6 +57,12 @@ class Distributor:
     fast_path
         ``min_norm`` and ``track`` first try the exact closed form (docs/design.md §30)
         unless a solver or solver settings are named; ``False`` always runs the solver.
+    polish
+        How a ``min_norm`` solver answer is refined to the exact optimum: ``"dual-newton"``
+        (default; Newton on the six equilibrium multipliers from the solver's own, KKT
+        certified, where :class:`~forcedist.dual_newton.DualNewton` applies; the active-set
+        polish otherwise) or ``"active-set"`` (always the backend's active-set polish, the
+        route independent of dual Newton; docs/design.md §30.3).
 
     Attributes
     ----------
@@ -86,6 +93,7 @@ class Distributor:
         solver: str | None = None,
         solver_options: Mapping[str, Any] | None = None,
         fast_path: bool = True,
+        polish: str = "dual-newton",
         **options: Any,
     ) -> None:
         if not isinstance(problem, DistributionProblem):
@@ -105,6 +113,9 @@ class Distributor:
             self._state = self.objective.prepare(self.layout, self.backend, self.options)
         if not isinstance(fast_path, bool):
             raise InputError("fast_path", "must be true or false", fast_path)
+        if polish not in POLISHES:
+            raise InputError("polish", "unknown polish", polish, POLISHES)
+        self.polish = polish
         self.fast_path = (
             fast_path
             and solver is None
@@ -115,8 +126,10 @@ class Distributor:
         self._kernel: ClosedFormKernel | None = None
         self._solved: SolvedKernel | None = None
         self._newton: NewtonKernel | None = None
+        self._polisher: NewtonKernel | None = None
         self.cone_check: ConeCheck | None = None
         self.last_route = ""
+        self._newton_missed = False  # the dual Newton route failed on this call's load
         self.kkt_cache = KKTCache()
         self._x_ref = np.zeros(self.layout.nx)
         self._program: ConicProgram | None = None
@@ -159,9 +172,19 @@ class Distributor:
     def _prepare_newton(self) -> None:
         """The dual Newton route of a missed closed form (:class:`~.solver.NewtonKernel`)."""
         self._newton = None
+        name = self.problem.objective.name
         if self._kernel is not None:  # (the fast path is on, min_norm or track, no robot)
-            name = self.problem.objective.name
             self._newton = NewtonKernel.of(self.layout, self.least_norm, name)
+        # the solver route's polish (docs/design.md §30.3): fast path on or off
+        plain = type(self.objective).recover is Objective.recover
+        self._polisher = self._newton if self.polish == "dual-newton" else None
+        if (
+            self._polisher is None
+            and self.polish == "dual-newton"
+            and plain
+            and self._program is not None
+        ):
+            self._polisher = NewtonKernel.of(self.layout, None, name)
 
     def _load(self, wrench: Any) -> np.ndarray:
         """The new load (a copy: a lazily filled Solution keeps it), validated."""
@@ -191,6 +214,7 @@ class Distributor:
             if sol is not None:
                 self.last_route = "dual-newton"
                 return sol
+            self._newton_missed = True  # (the solver's answer gets the active-set polish)
         return None
 
     def solve(
@@ -213,6 +237,7 @@ class Distributor:
             New contact normals, shape ``(n, 3)`` (a surface turns about its centroid).
         """
         w = self._load(wrench)
+        self._newton_missed = False
         moved = positions is not None or normals is not None
         if not moved and self._kernel is not None:
             # the closed form needs only the load: try it before touching the program
@@ -276,6 +301,19 @@ class Distributor:
             self.last_route = "solver"
             if stale:  # the new load reaches the solver only when it runs
                 self._persistent.update_values(b=self._program.b)
+            # polished by dual Newton from the solver's multipliers where it applies (not
+            # after the dual Newton route itself failed on this load): the active-set
+            # polish, on a second solve, only when that answer is not certified
+            polisher = None if self._newton_missed else self._polisher
+            if polisher is not None:
+                self._persistent.polish = False
+                try:
+                    raw = self._persistent.solve()
+                finally:
+                    self._persistent.polish = True
+                sol = polisher.polish(self.layout, raw, self._program, self.backend)
+                if sol is not None:
+                    return sol
             raw = self._persistent.solve()
             if self._solved is not None:  # a verified optimum from a template
                 sol = self._solved.solution(self.layout, raw, self._program, self.backend)

@@ -25,7 +25,7 @@ from ..backends.base import KeptScaling
 from ..certificate import Certificate, closest_balanceable, find_certificate
 from ..conic import ConicProgram
 from ..dual_newton import DualNewton
-from ..errors import InputError
+from ..errors import InputError, SolverError
 from ..layout import Layout
 from ..solution import Solution, contact_metrics, status_of
 from ..verify import Admissibility, QuickGate, admissibility, polish, quick_gate
@@ -38,6 +38,13 @@ from .problem import DistributionProblem
 
 SMALL_CONES = 24
 """Up to this many tested cones :class:`ClosedFormKernel` tests them on Python floats."""
+CLEAR_MISS = 1e-8
+"""A closed-form cone miss larger than this times (the cone rows' size + C) times ``||x||``
+is final: the general test's products differ from the fused ones by rounding only
+(``<= n eps`` of that size), so it refuses too (docs/design.md §30.3)."""
+POLISHES = ("dual-newton", "active-set")
+"""The refinements of a ``min_norm`` solver answer (``polish`` of :func:`solve_distribution`
+and :class:`~.distributor.Distributor`, docs/design.md §30.3)."""
 FAST_OBJECTIVES = ("min_norm", "track")
 """Objectives with the closed-form path (:mod:`.fastpath`, docs/design.md §30)."""
 
@@ -49,6 +56,7 @@ def solve_distribution(
     solver: str | None = None,
     solver_options: Mapping[str, Any] | None = None,
     fast_path: bool = True,
+    polish: str = "dual-newton",
     **options: Any,
 ) -> Solution:
     """Solve a :class:`~forcedist.distribution.DistributionProblem`.
@@ -56,10 +64,13 @@ def solve_distribution(
     See :func:`forcedist.solve`; ``solver_options``: docs/design.md §Solver settings.
     ``fast_path``: ``min_norm`` and ``track`` try the exact closed form first
     (docs/design.md §30) unless a solver or solver settings are named; ``False`` always
-    runs the solver.
+    runs the solver.  ``polish``: how a ``min_norm`` solver answer is refined, as for
+    :class:`~.distributor.Distributor` (``"dual-newton"`` or ``"active-set"``).
     """
     if not isinstance(fast_path, bool):
         raise InputError("fast_path", "must be true or false", fast_path)
+    if polish not in POLISHES:
+        raise InputError("polish", "unknown polish", polish, POLISHES)
     problem = problem.with_objective(objective, **options).with_cone(cone)
     backend = get_backend(solver) if solver_options is None else get_backend(solver, solver_options)
     obj = get_objective(problem.objective.name)
@@ -96,11 +107,18 @@ def solve_distribution(
             sol = _newton_route(kept, layout, least)
             if sol is not None:
                 return sol
+            polish = "active-set"  # (it failed on this load: not again as a polish)
     if kept is not None:  # the kept equilibration and Solution template (docs/design.md §30)
         if kept.scaling is None:
             kept.scaling = KeptScaling(kept.program)
             kept.solved = SolvedKernel(kept.layout, name) if name in FAST_OBJECTIVES else None
         backend.check(program)
+        polisher = _polisher(kept, name) if polish == "dual-newton" else None
+        if polisher is not None:
+            raw = backend.solve_kept(program, kept.scaling, polish=False)
+            sol = polisher.polish(layout, raw, program, backend)
+            if sol is not None:
+                return sol
         raw = backend.solve_kept(program, kept.scaling)
         if kept.solved is not None:
             sol = kept.solved.solution(layout, raw, program, backend)
@@ -154,12 +172,19 @@ _GETTERS: dict[type, Callable[[Any], tuple]] = {}
 
 
 def _fields_of(cls: type) -> Callable[[Any], tuple]:
-    """One ``attrgetter`` of every field of the dataclass ``cls`` (a tuple of values)."""
+    """One ``attrgetter`` of the array fields of the dataclass ``cls`` (a tuple of values).
+
+    The fields annotated as arrays (others are immutable values of a frozen dataclass);
+    every field where an annotation does not say.
+    """
     getter = _GETTERS.get(cls)
     if getter is None:
-        names = [f.name for f in dataclasses.fields(cls)]
-        one = operator.attrgetter(*names)
-        getter = _GETTERS[cls] = one if len(names) > 1 else (lambda item: (one(item),))
+        fields = dataclasses.fields(cls)
+        names = [f.name for f in fields if "ndarray" in str(f.type)]
+        if not names or any(f.type in ("Any", "object", Any, object) for f in fields):
+            names = [f.name for f in fields]
+        one = operator.attrgetter(*names) if names else (lambda item: ())
+        getter = _GETTERS[cls] = one if len(names) != 1 else (lambda item: (one(item),))
     return getter
 
 
@@ -253,7 +278,17 @@ def _newton_route(kept: _Structure | None, layout: Layout, least: LeastNorm) -> 
     if kept.newton is None:
         found = NewtonKernel.of(kept.layout, least, "min_norm")
         kept.newton = False if found is None else found
+    if kept.newton and kept.newton.Y is None:  # (made by the polish, without a cold start)
+        kept.newton.Y = least.Y
     return kept.newton.solve(layout) if kept.newton else None
+
+
+def _polisher(kept: _Structure, objective: str) -> NewtonKernel | None:
+    """The kept structure's dual Newton polish (:meth:`NewtonKernel.polish`), if it applies."""
+    if kept.newton is None:
+        found = NewtonKernel.of(kept.layout, kept.least, objective)
+        kept.newton = False if found is None else found
+    return kept.newton or None
 
 
 def closed_form(
@@ -406,7 +441,12 @@ class ClosedFormKernel:
         # math.hypot and numpy's hypot may differ by an ulp or two: on the Python route the
         # gate's tails get 1 + 16 eps, so that a pass implies numpy's hypot <= mu fn
         factors = [1.0 + 4.0 * EPS] * k + [1.0 + 16.0 * EPS] * na
-        return _Fused(-self.K, S, m, scale, factors, m <= SMALL_CONES, E, C)
+        # a program cone missed by more than CLEAR_MISS (rows' size + C) ||x|| is missed by
+        # the general test too (its products differ from these by rounding only)
+        size = np.linalg.norm(rows[:k], axis=1) + np.linalg.norm(rows[k : 2 * k], axis=1)
+        size += np.linalg.norm(rows[2 * k :], axis=1)
+        clear = CLEAR_MISS * (float(size.max()) + C) if k else math.inf
+        return _Fused(-self.K, S, m, k, scale, factors, m <= SMALL_CONES, E, C, clear)
 
     def solve(self, layout: Layout) -> Solution | None:
         """The verified closed-form Solution of ``layout`` (its load ``w``), or ``None``."""
@@ -425,14 +465,20 @@ class ClosedFormKernel:
             if f.small:  # a few cones: Python floats cost less than numpy calls
                 yl = Y.tolist()
                 hyp = math.hypot
-                for a, b, h, c in zip(
-                    yl[6 : 6 + m],
-                    yl[6 + m : 6 + 2 * m],
-                    yl[6 + 2 * m : 6 + 3 * m],
-                    f.factors,
-                    strict=True,
+                clear = thr - f.clear * X
+                for j, (a, b, h, c) in enumerate(
+                    zip(
+                        yl[6 : 6 + m],
+                        yl[6 + m : 6 + 2 * m],
+                        yl[6 + 2 * m : 6 + 3 * m],
+                        f.factors,
+                        strict=True,
+                    )
                 ):
-                    if not h - hyp(a, b) * c >= thr:
+                    slack = h - hyp(a, b) * c
+                    if not slack >= thr:
+                        if j < f.k and slack < clear:  # a clear miss of a program cone
+                            return None
                         return self._solve(layout, start)
                 g0, g1, g2, g3, g4, g5 = yl[:6]
             else:
@@ -523,17 +569,21 @@ class _Fused:
     Python floats (``small``: ``m <= SMALL_CONES``), ``1 + 16 eps`` on the gate's; every
     head must exceed its scaled tail norm by the program's threshold ``E + C ||x||``
     (:class:`~.fastpath._LeanTest`), the gate's heads too (the gate asks for 0: a point
-    this refuses goes to the general test).
+    this refuses goes to the general test).  ``k``: the program's cones (the first ``k`` of
+    the ``m``); ``clear``: a program cone whose slack falls short of the threshold by more
+    than ``clear ||x||`` is refused here, as the general test would refuse it.
     """
 
     Kn: np.ndarray
     S: np.ndarray
     m: int
+    k: int
     scale: np.ndarray
     factors: list[float]
     small: bool
     E: float
     C: float
+    clear: float
 
 
 class SolvedKernel:
@@ -1024,6 +1074,13 @@ NEWTON_MESSAGE = (
     "dual Newton: equilibrium, cones, dual cones and complementarity verified (exact optimum)"
 )
 """``Solution.message`` of such an answer."""
+POLISH_LABEL = "dual Newton polish (KKT certified)"
+"""Appended to the backend's label in ``Solution.solver`` of a polished solver answer."""
+POLISH_MESSAGE = (
+    "interior-point answer polished by dual Newton from its multipliers: equilibrium, cones, "
+    "dual cones and complementarity verified (exact optimum)"
+)
+"""``Solution.message`` of such an answer."""
 WARM_RTOL = 0.05
 """The previous answer's multipliers start the method when the load moved by at most this
 fraction of its size; otherwise the least-norm point's duals do."""
@@ -1047,10 +1104,10 @@ class NewtonKernel:
     """
 
     def __init__(
-        self, layout: Layout, newton: DualNewton, least: LeastNorm, objective: str
+        self, layout: Layout, newton: DualNewton, least: LeastNorm | None, objective: str
     ) -> None:
         self.newton = newton
-        self.Y = least.Y
+        self.Y = None if least is None else least.Y
         self.gate = quick_gate(layout)
         self.force = _force_product(layout)
         self.n = layout.n
@@ -1066,8 +1123,9 @@ class NewtonKernel:
 
         ``min_norm`` without a robot, and :meth:`~forcedist.dual_newton.DualNewton.of`'s
         conditions (point atoms, exact cones of finite ``mu > 0``, no bounds or limits).
+        Without ``least`` the kernel only polishes (:meth:`polish`): it has no cold start.
         """
-        if objective != "min_norm" or least is None or layout.problem.robot is not None:
+        if objective != "min_norm" or layout.problem.robot is not None:
             return None
         newton = DualNewton.of(layout)
         if newton is None:
@@ -1082,13 +1140,44 @@ class NewtonKernel:
             ww = w.tolist()
             if math.sqrt(sum(a * a for a in d)) <= WARM_RTOL * math.sqrt(sum(a * a for a in ww)):
                 return lam
+        if self.Y is None:
+            raise SolverError("a polishing NewtonKernel has no cold start (no LeastNorm)")
         return self.Y @ w
 
-    def solve(self, layout: Layout) -> Solution | None:
-        """The certified and gated Solution of ``layout`` (its load ``w``), or ``None``."""
+    def polish(
+        self, layout: Layout, raw: RawResult, program: ConicProgram, backend: Backend
+    ) -> Solution | None:
+        """The dual Newton polish of an interior-point answer ``raw`` of ``program``.
+
+        Newton starts at the solver's equilibrium multipliers (the optimum's to about the
+        solver's tolerance, so one or two steps) and its answer is certified and gated
+        exactly as :meth:`solve`'s.  ``None`` when ``raw`` claims no optimum or the answer
+        is not certified: the caller takes the active-set polish (docs/design.md §30.3).
+        """
+        if raw.claimed != "optimal" or raw.x is None:
+            return None
+        lam0 = equilibrium_duals(program, raw)
+        if lam0 is None or not np.all(np.isfinite(lam0)):
+            return None
+        label = f"{getattr(backend, 'label', backend.name)} + {POLISH_LABEL}"
+        return self.solve(layout, lam0, label, raw.solve_time_s)
+
+    def solve(
+        self,
+        layout: Layout,
+        lam0: np.ndarray | None = None,
+        label: str | None = None,
+        solver_time: float = 0.0,
+    ) -> Solution | None:
+        """The certified and gated Solution of ``layout`` (its load ``w``), or ``None``.
+
+        ``lam0``: the starting multipliers (default :meth:`start`); ``label``: the
+        Solution's ``solver`` (default :data:`NEWTON_LABEL`); ``solver_time`` [s]: the time
+        of the solve that gave ``lam0``, added to ``solve_time_s``.
+        """
         start = time.perf_counter()
         w = layout.w
-        res = self.newton.solve_one(w, self.start(w))
+        res = self.newton.solve_one(w, self.start(w) if lam0 is None else lam0)
         if res is None:
             return None
         x = res.x
@@ -1108,13 +1197,16 @@ class NewtonKernel:
         )
         sd["equilibrium_duals"] = res.lam.copy()
         info: dict[str, Any] = {
-            "solves": 0,
+            "solves": 0 if label is None else 1,
             "newton_iterations": res.iterations,
             "complementarity": res.gap,
         }
         if adm is not None:
             info["admissibility"] = adm
         sd["info"] = info
+        if label is not None:
+            sd["solver"] = label
+            sd["message"] = POLISH_MESSAGE
         sd["_fill"] = functools.partial(_fill, layout, x, False, adm is None, None)
-        sd["solve_time_s"] = time.perf_counter() - start
+        sd["solve_time_s"] = time.perf_counter() - start + solver_time
         return sol
