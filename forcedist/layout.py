@@ -212,18 +212,32 @@ class Layout:
         self.force_matrix = sp.csr_matrix(
             (frames.ravel(), (rows.ravel(), ccols.ravel())), shape=(3 * n, self.nx)
         )
-        rM = _cross_frames(pos - centres[ac], frames)
-        mr, mc, mv = [rows.ravel()], [ccols.ravel()], [rM.ravel()]
+        self._centres, self._rows, self._ccols = centres, rows, ccols
+        self._dense: dict[str, np.ndarray] = {}
+
+    @functools.cached_property
+    def moment_matrix(self) -> sp.csr_matrix:
+        """Sparse ``(3n, nx)``: each contact's moment about its own position [N·m] (lazy)."""
+        ac = np.asarray(self.atom_contact, dtype=int)
+        frames, soft, off = self._frames, self._soft, self.offsets
+        rM = _cross_frames(self._positions - self._centres[ac], frames)
+        mr, mc, mv = [self._rows.ravel()], [self._ccols.ravel()], [rM.ravel()]
         if soft.any():
             k = np.flatnonzero(soft)
             mr.append((3 * ac[k][:, None] + np.arange(3)[None, :]).ravel())
             mc.append(np.repeat(off[k] + 3, 3))
             mv.append(frames[k, :, 2].ravel())
-        self.moment_matrix = sp.csr_matrix(
-            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))), shape=(3 * n, self.nx)
+        return sp.csr_matrix(
+            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))),
+            shape=(3 * self.n, self.nx),
         )
-        self.normal_matrix = sp.csr_matrix((np.ones(na), (ac, off + 2)), shape=(n, self.nx))
-        self._dense: dict[str, np.ndarray] = {}
+
+    @functools.cached_property
+    def normal_matrix(self) -> sp.csr_matrix:
+        """Sparse ``(n, nx)``: each contact's total normal force ``fn`` [N] (lazy)."""
+        ac = np.asarray(self.atom_contact, dtype=int)
+        na = len(self.atoms)
+        return sp.csr_matrix((np.ones(na), (ac, self.offsets + 2)), shape=(self.n, self.nx))
 
     @property
     def force_map(self) -> np.ndarray:
@@ -439,10 +453,13 @@ def _add_in_cone(builder: ProgramBuilder, kind: str, D: Any, d: np.ndarray) -> N
 
 
 def _cross_frames(r: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """``[r_k]x R_k`` for every atom, shape ``(na, 3, 3)``."""
+    """``[r_k]x R_k`` for every atom, shape ``(na, 3, 3)`` (``r`` (na, 3))."""
     out = np.empty_like(frames)
-    for j in range(3):
-        out[:, :, j] = np.cross(r, frames[:, :, j])
+    r0, r1, r2 = r[:, 0:1], r[:, 1:2], r[:, 2:3]  # (na, 1): broadcast over the 3 columns
+    f0, f1, f2 = frames[:, 0, :], frames[:, 1, :], frames[:, 2, :]
+    out[:, 0, :] = r1 * f2 - r2 * f1
+    out[:, 1, :] = r2 * f0 - r0 * f2
+    out[:, 2, :] = r0 * f1 - r1 * f0
     return out
 
 
