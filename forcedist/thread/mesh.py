@@ -7,8 +7,10 @@ most ``P/16`` (``P/64`` where the rows cross the chamfer or countersink).  Grid 
 lie on the exact surfaces; vertices beyond the solid's end
 faces are clamped onto them and merged, and the end faces are closed by fans.  The
 chordal deviation (how far facet centres lie from the exact surface) is measured by
-:func:`chordal_deviation`.  coal (the collision library that ships with Pinocchio) builds
-an OBBRSS bounding-volume hierarchy of each mesh for distance and collision queries.
+:func:`chordal_deviation`.  coal (the collision library that ships with Pinocchio) holds
+each mesh as OBBRSS bounding-volume hierarchies: the nut as one, the bolt as one per cell
+(about a pitch square, :class:`MeshCells`) so that a search can leave out the cells next
+to its pivots without rebuilding a hierarchy.
 """
 
 from __future__ import annotations
@@ -27,6 +29,38 @@ FINE_ROWS = 64
 """Rows per pitch where the helical rows cross the chamfer or countersink."""
 DEFLECTION_DEG = 0.5
 """Default angular deflection of the meshes [deg] (the issue's bound)."""
+CELL_PITCHES = 1.0
+"""Edge of the bolt mesh's cells [pitches]: axial bands and angular sectors of that arc at
+the major radius."""
+
+
+@dataclass(frozen=True)
+class MeshCells:
+    """A mesh split into cells, each with its own coal hierarchy.
+
+    Attributes
+    ----------
+    models
+        One coal ``BVHModelOBBRSS`` per cell, in the mesh's frame.
+    faces
+        The mesh facet ids of each cell (coal's triangle index ``i`` of cell ``k`` is facet
+        ``faces[k][i]``).
+    centres
+        Centres of the cells' bounding spheres [m], shape ``(n, 3)``.
+    radii
+        Their radii [m], shape ``(n,)``: every vertex of a cell's facets lies within.
+    points
+        The vertices of each cell's facets [m], shapes ``(m_k, 3)``.
+    """
+
+    models: tuple[Any, ...]
+    faces: tuple[np.ndarray, ...]
+    centres: np.ndarray
+    radii: np.ndarray
+    points: tuple[np.ndarray, ...]
+
+    def __len__(self) -> int:
+        return len(self.models)
 
 
 @dataclass(frozen=True)
@@ -39,15 +73,16 @@ class ThreadMesh:
         Shape ``(nv, 3)`` [m], in the solid's own frame.
     faces
         Vertex indices, shape ``(nf, 3)``.
-    model
-        The coal ``BVHModelOBBRSS``.
+    cells
+        The coal hierarchies (the whole nut as one cell; the bolt in cells of
+        :data:`CELL_PITCHES`).
     deflection
         Angular step of the grid [rad].
     """
 
     vertices: np.ndarray
     faces: np.ndarray
-    model: Any
+    cells: MeshCells
     deflection: float
 
     @property
@@ -135,22 +170,59 @@ def _band(inner: np.ndarray, outer: np.ndarray) -> np.ndarray:
     return np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
 
 
-def _finish(verts: np.ndarray, faces: np.ndarray, deflection: float) -> ThreadMesh:
+def _finish(
+    verts: np.ndarray, faces: np.ndarray, deflection: float, cell: float | None = None
+) -> ThreadMesh:
+    """The cleaned mesh with its coal hierarchies (cells of edge ``cell`` [m], or one)."""
     with optional_import("trimesh", "thread meshes", extra="thread"):
         import trimesh
-    with optional_import("coal", "thread collision queries", extra="thread"):
-        import coal  # type: ignore[import-untyped]
     mesh = trimesh.Trimesh(vertices=verts, faces=faces, process=True)  # merges clamped vertices
     mesh.update_faces(mesh.nondegenerate_faces(height=1e-12))
     mesh.remove_unreferenced_vertices()
     v = np.ascontiguousarray(mesh.vertices, dtype=float)
     f = np.ascontiguousarray(mesh.faces, dtype=np.int64)
-    model = coal.BVHModelOBBRSS()
-    model.beginModel(len(f), len(v))
-    model.addVertices(v)
-    model.addTriangles(f)
-    model.endModel()
-    return ThreadMesh(v, f, model, deflection)
+    return ThreadMesh(v, f, _cells(v, f, cell), deflection)
+
+
+def _cells(v: np.ndarray, f: np.ndarray, cell: float | None) -> MeshCells:
+    """Split the facets by their centres into axial bands and angular sectors of edge ``cell``.
+
+    The end disks' fans (slivers from the rim to the axis) are cells of their own, by
+    sector.  ``None``: one cell.  Each cell's coal ``BVHModelOBBRSS`` holds only its own vertices.
+    """
+    with optional_import("coal", "thread collision queries", extra="thread"):
+        import coal  # type: ignore[import-untyped]
+    if cell is None:
+        key = np.zeros(len(f), dtype=np.int64)
+    else:
+        c = v[f].mean(axis=1)
+        r_max = float(np.max(np.hypot(v[:, 0], v[:, 1])))
+        n_sec = max(4, math.ceil(2 * math.pi * r_max / cell))
+        sector = np.floor(np.arctan2(c[:, 1], c[:, 0]) % (2 * math.pi) / (2 * math.pi / n_sec))
+        band = np.floor((c[:, 2] - float(np.min(v[:, 2]))) / cell).astype(np.int64)
+        # the end fans (slivers to the axis) get cells of their own: -1 tip, -2 top
+        fan = np.any(np.hypot(v[f][..., 0], v[f][..., 1]) < 1e-12, axis=1)
+        band[fan] = np.where(c[fan, 2] < float(np.mean(v[:, 2])), -1, -2)
+        key = band * n_sec + np.minimum(sector.astype(np.int64), n_sec - 1)
+    order = np.argsort(key, kind="stable")
+    _, first = np.unique(key[order], return_index=True)
+    models, ids, centres, radii, points = [], [], [], [], []
+    for a, b in zip(first, [*first[1:], len(order)], strict=True):
+        fid = order[a:b]
+        used, local = np.unique(f[fid], return_inverse=True)
+        pts = v[used]
+        model = coal.BVHModelOBBRSS()
+        model.beginModel(len(fid), len(used))
+        model.addVertices(np.ascontiguousarray(pts))
+        model.addTriangles(np.ascontiguousarray(local.reshape(-1, 3), dtype=np.int64))
+        model.endModel()
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        models.append(model)
+        ids.append(fid)
+        centres.append(centre)
+        radii.append(float(np.max(np.linalg.norm(pts - centre, axis=1))))
+        points.append(pts)
+    return MeshCells(tuple(models), tuple(ids), np.array(centres), np.array(radii), tuple(points))
 
 
 def n_theta(deflection_deg: float) -> int:
@@ -175,7 +247,7 @@ def bolt_mesh(geo: ThreadGeometry, deflection_deg: float = DEFLECTION_DEG) -> Th
     c0, c1 = len(verts), len(verts) + 1
     verts = np.vstack([verts, [[0.0, 0.0, 0.0], [0.0, 0.0, top]]])
     faces = np.concatenate([faces, _fan(lo, c0), _fan(hi, c1)])
-    return _finish(verts, faces, math.radians(360.0 / n))
+    return _finish(verts, faces, math.radians(360.0 / n), CELL_PITCHES * geo.pitch)
 
 
 def nut_outer_radius(geo: ThreadGeometry) -> float:

@@ -14,15 +14,15 @@
 
 In the rotations a new contact is sought farther than ``EXCLUDE · P`` from the pivots, by
 the bolt mesh's vertices against the exact nut and the nut mesh's vertices against the
-exact bolt (:meth:`Searcher.min_gap`), bisected in the angle; with ``driver="mesh"``
-coal's distance first advances the rotation (:meth:`Searcher.mesh_rotation`).  Every
-contact is then refined on the exact surfaces (:func:`refine`).
+exact bolt (:meth:`Searcher.min_gap`), bisected in the angle; with ``driver="mesh"`` (the
+default) coal's distance first advances the rotation (:meth:`Searcher.mesh_rotation`).
+Every contact is then refined on the exact surfaces (:func:`refine`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -57,7 +57,8 @@ coal (the meshes next to a near-conformal pivot lie within the chordal bound of 
 MESH_STEPS = 2000
 """Most conservative-advancement steps of one mesh-driven rotation."""
 ANGLE_TOL = 1e-8
-"""Bisection tolerance of the rotation angles [rad]."""
+"""Bisection tolerance of the rotation angles [rad]: a contact angle is the first multiple of
+it at which the vertex test touches (:func:`_grid_bisect`), whichever driver bracketed it."""
 LINE_SPAN = math.radians(5.0)
 """A contact whose gap stays within ``LINE_TOL`` over ``±LINE_SPAN`` along the helix is a line."""
 LINE_TOL = 2e-7
@@ -202,13 +203,14 @@ class Searcher:
     deflection_deg
         Angular deflection of both meshes [deg].
     driver
-        ``"mesh"``: coal's mesh distance drives the rotations of steps 2 and 3 until the
-        meshes are within :attr:`chord` of a new contact, and the exact solids finish;
-        ``"exact"``: the vertex test against the exact solids drives them throughout.
+        ``"mesh"`` (default): coal's mesh distance drives the rotations of steps 2 and 3
+        until the meshes are within :attr:`chord` of a new contact, and the exact solids
+        finish; ``"exact"``: the vertex test against the exact solids drives them
+        throughout.  Both give the same contact angles, poses and contacts.
     """
 
     def __init__(
-        self, geo: ThreadGeometry, deflection_deg: float = DEFLECTION_DEG, driver: str = "exact"
+        self, geo: ThreadGeometry, deflection_deg: float = DEFLECTION_DEG, driver: str = "mesh"
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))
@@ -218,6 +220,7 @@ class Searcher:
         with optional_import("coal", "thread collision queries", extra="thread"):
             import coal  # type: ignore[import-untyped]
         self._coal = coal
+        self._request, self._identity = coal.DistanceRequest(), coal.Transform3s()
         r_out = float(np.max(np.hypot(self.nut.vertices[:, 0], self.nut.vertices[:, 1])))
         inner = self.nut.vertices[
             np.hypot(self.nut.vertices[:, 0], self.nut.vertices[:, 1]) < r_out - 1e-9
@@ -237,24 +240,34 @@ class Searcher:
         bore, not its outer wall) from the exact surfaces."""
 
     # ----- coal -----------------------------------------------------------------------
-    def mesh_distance(self, pose: Pose) -> tuple[float, np.ndarray, np.ndarray, int, int]:
-        """Coal distance of the meshes: ``(d, bolt point, nut point, bolt tri, nut tri)``."""
+    def mesh_distance(
+        self, pose: Pose, cells: Sequence[int] | None = None
+    ) -> tuple[float, np.ndarray, np.ndarray, int, int]:
+        """Coal distance of the meshes: ``(d, bolt point, nut point, bolt facet, nut facet)``.
+
+        One query per bolt cell (``cells``: their indices, default all) against the nut,
+        the bolt placed by a ``Transform3s``, all filling one ``DistanceResult``: coal keeps
+        the least distance found so far and each cell's traversal prunes the bounding
+        volumes farther than it, so the whole costs about one query of the two meshes.
+        ``d = inf`` (and NaN points) for no cells.
+        """
         coal = self._coal
-        req, res = coal.DistanceRequest(), coal.DistanceResult()
-        d = coal.distance(
-            self.bolt.model,
-            coal.Transform3s(pose.R, pose.t),
-            self.nut.model,
-            coal.Transform3s(),
-            req,
-            res,
-        )
+        bolt, nut = self.bolt.cells, self.nut.cells
+        tf = coal.Transform3s(pose.R, pose.t)
+        res = coal.DistanceResult()
+        best, cell = math.inf, -1
+        for k in range(len(bolt)) if cells is None else cells:
+            coal.distance(bolt.models[k], tf, nut.models[0], self._identity, self._request, res)
+            if res.min_distance < best:
+                best, cell = float(res.min_distance), int(k)
+        if cell < 0:
+            return math.inf, np.full(3, np.nan), np.full(3, np.nan), -1, -1
         return (
-            float(d),
+            best,
             np.array(res.getNearestPoint1()),
             np.array(res.getNearestPoint2()),
-            int(res.b1),
-            int(res.b2),
+            int(bolt.faces[cell][res.b1]),
+            int(nut.faces[0][res.b2]),
         )
 
     def nut_normal(self, tri: int, point: np.ndarray) -> np.ndarray:
@@ -383,12 +396,9 @@ class Searcher:
 
     def _radii(self, pose: Pose, centre: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, ...]:
         """Distances of the bolt (world) and nut points from the rotation axis [m]."""
-
-        def rho(x: np.ndarray) -> np.ndarray:
-            v = x - centre
-            return np.linalg.norm(v - np.outer(v @ axis, axis), axis=1)
-
-        return rho(pose.apply(self._bolt_points)), rho(self._nut_inner)
+        return _axis_distance(
+            pose.apply(self._bolt_points), self._nut_inner, centre=centre, axis=axis
+        )
 
     def rotate_until_contact(
         self,
@@ -406,7 +416,7 @@ class Searcher:
         """
         start = 0.0
         if self.driver == "mesh":
-            clear, _ = self.mesh_rotation(pose, centre, axis, limit, avoid)
+            clear, _ = self.mesh_rotation(pose, centre, axis, limit, avoid, find_touch=False)
             if clear is None:
                 return None
             start = clear
@@ -419,60 +429,84 @@ class Searcher:
         axis: np.ndarray,
         limit: float,
         avoid: list[np.ndarray],
+        find_touch: bool = True,
     ) -> tuple[float | None, float | None]:
         """The mesh-driven part of a rotation: ``(clear, touch)`` angles [rad].
 
-        Far from the pivots (bolt triangles beyond ``NEAR · P``, a sub-model built for the
-        rotation) coal's distance ``d`` to the nut mesh certifies a window of
-        ``(d - 2 chord) / reach`` rad (``reach`` the largest distance of a bolt vertex from the
-        axis) in which no exact contact can appear there, until ``d <= 4 chord``; between
-        ``EXCLUDE · P`` and ``NEAR · P`` the vertex test runs.  ``clear``: the last angle
-        certified on both; ``None`` when everything stays clear up to ``limit``.  ``touch``:
-        when coal stopped the advance, the angle at which the far meshes touch
-        (``d <= TOUCH``), else ``None``.
+        The bolt cells whose bounding spheres lie beyond ``NEAR · P`` of the pivots are the
+        *far* part: coal's distance ``d`` of those cells to the nut mesh
+        (:meth:`mesh_distance`) certifies a window of ``(d - 2 chord) / reach`` rad
+        (``reach`` the largest distance of a cell sphere's points from ``centre``) in which
+        no exact contact can appear there, until ``d <= 4 chord``.  The points of the other
+        cells (bolt points and nut points within those cells' spheres' extent from the
+        pivots) beyond ``EXCLUDE · P`` get the vertex test.  ``clear``: the last angle
+        certified on both; ``None`` when everything stays clear up to ``limit``.  ``touch``
+        (only with ``find_touch``): when coal stopped the advance, the angle at which the far
+        meshes touch (``d <= TOUCH``), else ``None``.  No far cell: ``(0, None)``.
         """
-        coal = self._coal
         geo = self.geo
-        v, f = self.bolt.vertices, self.bolt.faces
+        cells = self.bolt.cells
+        self.mesh_steps = 0
         piv_b = [pose.inverse(p) for p in avoid]
-
-        def near_of(x: np.ndarray, radius: float) -> np.ndarray:
-            out = np.zeros(len(x), dtype=bool)
-            for p in piv_b:
-                out |= np.linalg.norm(x - p, axis=1) <= radius
-            return out
-
-        far = ~near_of(v[f].mean(axis=1), NEAR * geo.pitch)
-        model = coal.BVHModelOBBRSS()
-        model.beginModel(int(far.sum()), len(v))
-        model.addVertices(v)
-        model.addTriangles(np.ascontiguousarray(f[far]))
-        model.endModel()
-        ring = (NEAR + 1.0) * geo.pitch  # the annulus, past the far triangles' edges
-        ib = np.flatnonzero(
-            near_of(self._bolt_points, ring) & ~near_of(self._bolt_points, EXCLUDE * geo.pitch)
-        )
-        nut_b = pose.inverse(self._nut_inner)  # static nut points in the start's bolt frame
-        in_ = np.flatnonzero(near_of(nut_b, ring) & ~near_of(nut_b, EXCLUDE * geo.pitch))
-        reach = float(np.max(np.linalg.norm(pose.apply(v) - centre, axis=1)))
-        coarse = geo.pitch / 40 / reach
-        req, nut_tf = coal.DistanceRequest(), coal.Transform3s()
+        far = np.ones(len(cells), dtype=bool)
+        rings = []
+        for p in piv_b:  # the pivots' cells, and how far their points reach from the pivot
+            near = np.linalg.norm(cells.centres - p, axis=1) - cells.radii <= NEAR * geo.pitch
+            far &= ~near
+            extent = [
+                float(np.max(np.linalg.norm(cells.points[k] - p, axis=1)))
+                for k in np.flatnonzero(near)
+            ]
+            rings.append(max(extent, default=0.0))
+        far_ids = np.flatnonzero(far)
+        if not len(far_ids):
+            return 0.0, None
+        spheres = pose.apply(cells.centres) - centre
+        reach = float(np.max(np.linalg.norm(spheres, axis=1) + cells.radii))
         margin = 2.0 * self.chord
 
         def distance(phi: float) -> float:
+            return self.mesh_distance(pose.rotated(centre, axis, phi), far_ids)[0]
+
+        d = distance(0.0)
+        if d <= 2.0 * margin and not find_touch:  # coal cannot certify any of it
+            return 0.0, None
+
+        def near_of(x: np.ndarray, radii: list[float]) -> np.ndarray:
+            out = np.zeros(len(x), dtype=bool)
+            for p, r in zip(piv_b, radii, strict=True):
+                out |= np.linalg.norm(x - p, axis=1) <= r
+            return out
+
+        inner = [EXCLUDE * geo.pitch] * len(piv_b)
+        ib = np.flatnonzero(near_of(self._bolt_points, rings) & ~near_of(self._bolt_points, inner))
+        nut_b = pose.inverse(self._nut_inner)  # static nut points in the start's bolt frame
+        in_ = np.flatnonzero(near_of(nut_b, rings) & ~near_of(nut_b, inner))
+        coarse = geo.pitch / 40 / reach
+        rho_b, rho_n = _axis_distance(
+            pose.apply(self._bolt_points[ib]), self._nut_inner[in_], centre=centre, axis=axis
+        )
+        span = geo.pitch / 4 / reach  # the near points are culled per window, as in the exact test
+        ref, sub = -math.inf, (ib, in_)
+
+        def near_gap(phi: float) -> float:
+            nonlocal ref, sub
             at = pose.rotated(centre, axis, phi)
-            res = coal.DistanceResult()
-            return float(
-                coal.distance(model, coal.Transform3s(at.R, at.t), self.nut.model, nut_tf, req, res)
-            )
+            if not ref <= phi < ref + span:
+                ref = phi
+                gb = geo.nut_gap(at.apply(self._bolt_points[ib]))
+                gn = geo.bolt_gap(at.inverse(self._nut_inner[in_]))
+                sub = (ib[gb <= LIPSCHITZ * rho_b * span], in_[gn <= LIPSCHITZ * rho_n * span])
+            return self.min_gap(at, [], sub)[0]
 
         phi, clear, window = 0.0, 0.0, -1.0
-        self.mesh_steps = 0
         for _ in range(MESH_STEPS):
             self.mesh_steps += 1
             if phi >= window:
-                d = distance(phi)
+                d = d if phi == 0.0 else distance(phi)
                 if d <= 2.0 * margin:  # the far meshes come close: the exact test takes over
+                    if not find_touch:
+                        return clear, None
                     touch = phi
                     for _ in range(MESH_STEPS):
                         if d <= TOUCH or touch >= limit:
@@ -481,13 +515,13 @@ class Searcher:
                         d = distance(touch)
                     return clear, (touch if d <= TOUCH else None)
                 window = phi + (d - margin) / reach
-            g = self.min_gap(pose.rotated(centre, axis, phi), [], (ib, in_))[0]
+            g = near_gap(phi)
             if g <= 0.0:  # a contact near the pivots: the exact test takes over
                 return clear, None
             clear = phi
             if phi >= limit:
                 return None, None
-            phi = min(phi + max(0.5 * g / reach, coarse), window, limit)
+            phi = min(phi + max(0.5 * g / reach, coarse), window, limit, ref + span)
         return clear, None
 
     def _exact_rotation(
@@ -526,10 +560,21 @@ class Searcher:
             nxt = min(phi + step, limit, ref + window)
             g_next = gap(nxt)
             if g_next <= 0.0:
-                hi = _bisect(gap, nxt, phi, ANGLE_TOL)
+                hi = _grid_bisect(gap, phi, nxt, ANGLE_TOL)
                 return hi, pose.rotated(centre, axis, hi)
             phi, g = nxt, g_next
         return None
+
+
+def _axis_distance(
+    *points: np.ndarray, centre: np.ndarray, axis: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """Distances [m] of each ``(n, 3)`` array of world points from the line ``centre + s axis``."""
+    out = []
+    for x in points:
+        v = x - centre
+        out.append(np.linalg.norm(v - np.outer(v @ axis, axis), axis=1))
+    return tuple(out)
 
 
 def _deviation(mesh: ThreadMesh, gap, r_max: float) -> float:
@@ -739,6 +784,26 @@ def position_tolerance(
     For a separation ``S_0 + κ s²/2`` it is ``ε + 2√(ε/κ)`` (docs/design.md §33).
     """
     return eps + sublevel_extent(geo, pose, contact, direction, 2.0 * eps)
+
+
+def _grid_bisect(gap: Callable[[float], float], outside: float, inside: float, tol: float) -> float:
+    """The first multiple of ``tol`` in ``(outside, inside]`` at which ``gap <= 0``.
+
+    ``gap(outside) > 0 >= gap(inside)``.  The answer depends on the crossing alone, not on
+    the bracket, when ``gap`` changes sign once between the grid points around the bracket
+    (else plain :func:`_bisect`): the mesh and exact drivers bracket a contact differently
+    and reach the same angle.
+    """
+    lo, hi = math.floor(outside / tol), math.ceil(inside / tol)
+    if lo >= hi or gap(lo * tol) <= 0.0 or gap(hi * tol) > 0.0:
+        return _bisect(gap, inside, outside, tol)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if gap(mid * tol) <= 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return hi * tol
 
 
 def _bisect(gap: Callable[[float], float], inside: float, outside: float, tol: float) -> float:
