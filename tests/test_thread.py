@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("trimesh")
 pytest.importorskip("coal")
 
-from conftest import PROBLEMS
+from conftest import PROBLEMS, run_slow
 from scipy.spatial.transform import Rotation
 
 import forcedist as fd
@@ -33,7 +33,14 @@ from forcedist.thread.iso import (
     parse_tolerance,
 )
 from forcedist.thread.mesh import chordal_deviation, mesh_length, nut_outer_radius
-from forcedist.thread.search import Pose, normal_separation, position_tolerance, refine
+from forcedist.thread.search import (
+    Pose,
+    crease_curve,
+    edge_offsets,
+    normal_separation,
+    refine,
+    sublevel_extent,
+)
 from forcedist.thread.sweep import searcher_for, summarise
 
 MU, MASS, PUSH = 0.3, 0.005, 2.0
@@ -244,8 +251,21 @@ def test_mesh_contact_agrees_with_exact_contact(rh):
     exact = _normal_at(GEO.nut_gap, pn)
     assert math.degrees(math.acos(min(1.0, float(exact @ c.mesh_normal)))) <= 1.0
     assert abs(c.depth + 2e-6 * abs(c.normal[2])) < 1e-7  # the gap is the lift along n
-    for roll, yaw, ox in ((3.0, 0.0, 0.0), (2.0, 180.0, 0.0), (1.0, 90.0, 0.0), (0.0, 0.0, 2e-4)):
+    for roll, yaw, ox in EDGE_STARTS:
         _edge_contact_against_mesh(rh, Start(math.radians(roll), 0.0, math.radians(yaw), (ox, 0.0)))
+
+
+EDGE_STARTS = (
+    (3.0, 0.0, 0.0),
+    (2.0, 180.0, 0.0),
+    (1.0, 90.0, 0.0),
+    (0.0, 0.0, 2e-4),
+    (1.0, 180.0, 0.0),
+    (0.0, 0.0, 8e-4),
+    (5.0, 45.0, 0.0),
+    (8.0, 270.0, 0.0),
+)
+"""Starts (roll [deg], yaw [deg], x offset [m]) whose first contact is an edge at the entry."""
 
 
 def _local_chord(mesh, gap, x: np.ndarray, radius: float = 5e-4) -> float:
@@ -261,8 +281,12 @@ def _edge_contact_against_mesh(rh, st: Start) -> None:
     At the first-contact pose the exact contact ``p`` (normal ``n``) is refined; the bolt is
     lifted by ``h = 2ε + 1 µm`` along ``n``, beyond the meshes' summed local deviation ``ε``
     (facet centres within 0.5 mm), so the exact nearest pair is ``(p, p + h n)``.  The exact
-    separation at coal's nearest point exceeds its least value by at most ``2ε``, and coal's
-    points lie within :func:`position_tolerance` of ``p`` and ``p + h n``.
+    separation at coal's nearest point exceeds its least value by at most ``2ε``.  Each of
+    coal's points (the bolt's shifted back by ``h n``) is placed against the exact crease
+    (:func:`edge_offsets`): across the crease and along the normal within ``ε``, the
+    tessellation tolerance; along it within ``ε`` plus the extent of the exact separation's
+    ``2ε`` sublevel set along the crease, the valley in which the meshes cannot tell the
+    contact's place (docs/design.md §33).
     """
     first = rh.lower(st.rotation(), np.asarray(st.offset))
     c = refine(GEO, first, rh.min_gap(first, [])[1])
@@ -276,16 +300,30 @@ def _edge_contact_against_mesh(rh, st: Start) -> None:
     assert d > 0
     s0 = normal_separation(GEO, first, c.point, c.normal, c.point)
     rise = normal_separation(GEO, first, c.point, c.normal, pn) - s0
-    tol = position_tolerance(GEO, first, c, pn - c.point, eps)
-    off_n = float(np.linalg.norm(pn - c.point))
-    off_b = float(np.linalg.norm(pb - c.point - h * c.normal))
-    print(
-        f"edge {c.bolt_feature}/{c.nut_feature}: eps {eps * 1e6:.2f} µm, rise of the exact"
-        f" separation at coal's point {rise * 1e6:.3f} µm, tolerance {tol * 1e6:.1f} µm,"
-        f" coal offsets {off_n * 1e6:.1f} / {off_b * 1e6:.1f} µm"
-    )
     assert rise <= 2 * eps
-    assert off_n <= tol and off_b <= tol, (st, tol, off_n, off_b)
+    crease = crease_curve(GEO, first, c, 1e-4)
+    assert crease is not None
+    tangent = crease[-1] - crease[0]
+    tangent -= (tangent @ c.normal) * c.normal
+    tangent /= np.linalg.norm(tangent)
+    # coal's point on the solid whose crease it is, against that crease; the other on its face
+    nut_edge = GEO.nut_feature(c.point, 1e-8)[1]
+    y_b = pb - h * c.normal  # coal's bolt point, for the bolt not lifted
+    y, face_gap = (
+        (pn, float(GEO.bolt_gap(first.inverse(y_b)))) if nut_edge else (y_b, float(GEO.nut_gap(pn)))
+    )
+    offsets = edge_offsets(GEO, first, c, y)
+    assert offsets is not None
+    along, across, normal = offsets
+    valley = sublevel_extent(GEO, first, c, math.copysign(1.0, along) * tangent, 2 * eps)
+    print(
+        f"edge {c.bolt_feature}/{c.nut_feature} ({'nut' if nut_edge else 'bolt'}'s crease):"
+        f" coal's point along {along * 1e6:.1f} µm (valley {valley * 1e6:.0f} µm), across"
+        f" {across * 1e6:.2f} µm, normal {normal * 1e6:.2f} µm, other point off its face"
+        f" {face_gap * 1e6:.2f} µm; eps {eps * 1e6:.2f} µm"
+    )
+    assert across <= eps and abs(normal) <= eps and abs(face_gap) <= eps, (st, offsets, eps)
+    assert abs(along) <= eps + valley, (st, offsets, valley)
 
 
 def _normal_at(gap, x: np.ndarray, h: float = 1e-9) -> np.ndarray:
@@ -293,56 +331,129 @@ def _normal_at(gap, x: np.ndarray, h: float = 1e-9) -> np.ndarray:
     return g / np.linalg.norm(g)
 
 
-def test_mesh_driven_rotations_agree_with_exact_driven(rh):
-    """The ``mesh`` driver (coal's conservative advancement on the bolt mesh without the
-    pivots' neighbourhoods, finished on the exact solids) reaches the exact driver's state,
-    pose and contacts; where coal's meshes touch, the exact least gap outside the pivot is
-    within twice the meshes' chordal bound, and coal's clear angle precedes the exact contact.
-    """
-    from forcedist.thread.analysis import PHI_MAX
+def _same_search(a, b) -> None:
+    """Two analyses of one start: the same state, pose and contacts, bit for bit."""
+    assert a.state == b.state and len(a.contacts) == len(b.contacts)
+    assert np.array_equal(a.pose.R, b.pose.R) and np.array_equal(a.pose.t, b.pose.t)
+    for ca, cb in zip(a.contacts, b.contacts, strict=True):
+        assert np.array_equal(ca.point, cb.point) and np.array_equal(ca.normal, cb.normal)
+        assert (ca.kind, ca.bolt_feature, ca.nut_feature) == (
+            cb.kind,
+            cb.bolt_feature,
+            cb.nut_feature,
+        )
+        assert ca.depth == cb.depth
+
+
+@pytest.fixture(scope="module")
+def exact():
     from forcedist.thread.search import Searcher
 
-    mesh = Searcher(GEO, 0.5, driver="mesh")
-    assert 0 < mesh.chord < 40e-6
+    return Searcher(GEO, 0.5, driver="exact")
+
+
+def test_mesh_driven_rotations_agree_with_exact_driven(rh, exact):
+    """The default ``mesh`` driver (coal's conservative advancement on the bolt cells away
+    from the pivots, finished on the exact solids) reaches the exact driver's state, pose
+    and contacts; where coal's meshes touch, the exact least gap outside the pivot is within
+    twice the meshes' chordal bound, and coal's clear angle precedes the exact contact.
+    """
+    from forcedist.thread.analysis import PHI_MAX
+
+    assert rh.driver == "mesh" and exact.driver == "exact"
+    assert 0 < rh.chord < 40e-6
     p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
-    a = analyse_start(rh, p.start, p.mu, p.mass, p.push)
-    b = analyse_start(mesh, p.start, p.mu, p.mass, p.push)
-    assert a.state == b.state == "stable_three_point"
-    assert np.allclose(a.pose.R, b.pose.R, atol=1e-9) and np.allclose(a.pose.t, b.pose.t, atol=1e-9)
-    for ca, cb in zip(a.contacts, b.contacts, strict=True):
-        assert np.linalg.norm(ca.point - cb.point) < 1e-9 and ca.kind == cb.kind
+    a = analyse_start(exact, p.start, p.mu, p.mass, p.push)
+    b = analyse_start(rh, p.start, p.mu, p.mass, p.push)
+    assert a.state == "stable_three_point"
+    _same_search(a, b)
     # the first rotation, about the first contact
     first = rh.lower(p.start.rotation(), np.asarray(p.start.offset))
     p1 = a.contacts[0].point
     F = load_of(p.mass, p.push)
     tau = np.cross(first.apply(GEO.mass_centre) - p1, F)
     axis = tau / np.linalg.norm(tau)
-    clear, touch = mesh.mesh_rotation(first, p1, axis, PHI_MAX, [p1])
-    hit = rh.rotate_until_contact(first, p1, axis, PHI_MAX, [p1])
+    clear, touch = rh.mesh_rotation(first, p1, axis, PHI_MAX, [p1])
+    hit = exact.rotate_until_contact(first, p1, axis, PHI_MAX, [p1])
     assert clear is not None and touch is not None and hit is not None
     assert clear <= hit[0]
-    gap = rh.min_gap(first.rotated(p1, axis, touch), [p1])[0]
+    gap = exact.min_gap(first.rotated(p1, axis, touch), [p1])[0]
     print(f"mesh touch {touch:.5f} rad, exact {hit[0]:.5f} rad, exact gap there {gap:.3g} m")
-    assert abs(gap) <= 2 * mesh.chord
+    assert abs(gap) <= 2 * rh.chord
 
 
-@pytest.mark.slow
-def test_mesh_and_exact_drivers_agree_on_random_starts(rh):
-    """Six seeded random starts (four from above, two deep): the mesh-driven and the
-    exact-driven searches reach the same state, pose and contacts.
+def test_bolt_cells_partition_the_mesh_and_bound_their_points(rh):
+    """The bolt's coal cells hold every facet once, their spheres hold their points, and the
+    cells' shared-result distance is the distance of the whole meshes.
+    """
+    import coal
+
+    cells = rh.bolt.cells
+    assert len(cells) > 50 and len(rh.nut.cells) == 1
+    ids = np.sort(np.concatenate(cells.faces))
+    assert np.array_equal(ids, np.arange(len(rh.bolt.faces)))
+    for k in range(len(cells)):
+        used = np.unique(rh.bolt.faces[cells.faces[k]])
+        assert np.array_equal(cells.points[k], rh.bolt.vertices[used])
+        assert np.all(np.linalg.norm(cells.points[k] - cells.centres[k], axis=1) <= cells.radii[k])
+    whole = coal.BVHModelOBBRSS()
+    whole.beginModel(len(rh.bolt.faces), len(rh.bolt.vertices))
+    whole.addVertices(rh.bolt.vertices)
+    whole.addTriangles(rh.bolt.faces)
+    whole.endModel()
+    for st in (
+        Start(math.radians(1.0), 0.0, math.radians(180.0)),
+        Start(0.0, 0.0, 0.0, (8e-4, 0.0)),
+    ):
+        first = rh.lower(st.rotation(), np.asarray(st.offset))
+        for lift in (0.0, 3e-5, 4e-4):
+            pose = Pose(first.R, first.t + np.array([0.0, 0.0, lift]))
+            res = coal.DistanceResult()
+            d = coal.distance(
+                whole,
+                coal.Transform3s(pose.R, pose.t),
+                rh.nut.cells.models[0],
+                coal.Transform3s(),
+                coal.DistanceRequest(),
+                res,
+            )
+            assert rh.mesh_distance(pose)[0] == pytest.approx(d, abs=1e-12)
+
+
+THREAD_FILES = sorted(PROBLEMS.glob("thread_*.toml"))
+
+
+@pytest.mark.parametrize("path", THREAD_FILES, ids=[f.stem for f in THREAD_FILES])
+def test_mesh_and_exact_drivers_agree_on_shipped_files(path):
+    """Every shipped thread file (each start of a sweep; one in CI, all when slow): the
+    default mesh driver and the exact driver give bit-identical states, poses and contacts.
     """
     from forcedist.thread.search import Searcher
 
-    mesh = Searcher(GEO, 0.5, driver="mesh")
+    p = fd.load_problem(path)
+    mesh = searcher_for(p.geometry, p.mesh_deflection_deg)
+    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact")
+    starts = [p.start] if p.start is not None else list(p.sweep.starts())
+    if not run_slow():
+        starts = starts[:1]
+    for st in starts:
+        a = analyse_start(exact, st, p.mu, p.mass, p.push, stop=p.stop)
+        b = analyse_start(mesh, st, p.mu, p.mass, p.push, stop=p.stop)
+        _same_search(a, b)
+
+
+@pytest.mark.slow
+def test_mesh_and_exact_drivers_agree_on_random_starts(rh, exact):
+    """Eight seeded random starts (six from above, two deep): the mesh-driven and the
+    exact-driven searches reach the same state, pose and contacts, bit for bit.
+    """
     rng = np.random.default_rng(5)
     starts = [_random_start(rng) for _ in range(4)] + [_deep_start(rng, GEO) for _ in range(2)]
+    starts += [_random_start(rng) for _ in range(2)]
     for st in starts:
-        a = analyse_start(rh, st, MU, MASS, PUSH)
-        b = analyse_start(mesh, st, MU, MASS, PUSH)
-        assert a.state == b.state and len(a.contacts) == len(b.contacts), st
-        assert np.allclose(a.pose.R, b.pose.R, atol=1e-9), st
-        for ca, cb in zip(a.contacts, b.contacts, strict=True):
-            assert np.linalg.norm(ca.point - cb.point) < 1e-9, st
+        _same_search(
+            analyse_start(exact, st, MU, MASS, PUSH), analyse_start(rh, st, MU, MASS, PUSH)
+        )
 
 
 # ----- symmetries --------------------------------------------------------------------------
