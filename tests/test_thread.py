@@ -38,8 +38,8 @@ from forcedist.thread.search import (
     crease_curve,
     edge_offsets,
     normal_separation,
+    position_tolerance,
     refine,
-    sublevel_extent,
 )
 from forcedist.thread.sweep import searcher_for, summarise
 
@@ -315,15 +315,15 @@ def _edge_contact_against_mesh(rh, st: Start) -> None:
     offsets = edge_offsets(GEO, first, c, y)
     assert offsets is not None
     along, across, normal = offsets
-    valley = sublevel_extent(GEO, first, c, math.copysign(1.0, along) * tangent, 2 * eps)
+    tol = position_tolerance(GEO, first, c, math.copysign(1.0, along) * tangent, eps)
     print(
         f"edge {c.bolt_feature}/{c.nut_feature} ({'nut' if nut_edge else 'bolt'}'s crease):"
-        f" coal's point along {along * 1e6:.1f} µm (valley {valley * 1e6:.0f} µm), across"
+        f" coal's point along {along * 1e6:.1f} µm (tolerance {tol * 1e6:.0f} µm), across"
         f" {across * 1e6:.2f} µm, normal {normal * 1e6:.2f} µm, other point off its face"
         f" {face_gap * 1e6:.2f} µm; eps {eps * 1e6:.2f} µm"
     )
     assert across <= eps and abs(normal) <= eps and abs(face_gap) <= eps, (st, offsets, eps)
-    assert abs(along) <= eps + valley, (st, offsets, valley)
+    assert abs(along) <= tol, (st, offsets, tol)
 
 
 def _normal_at(gap, x: np.ndarray, h: float = 1e-9) -> np.ndarray:

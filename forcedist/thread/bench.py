@@ -3,16 +3,27 @@
 - ``thread/start``: one start of ``problems/thread_m8_three_point.toml`` — the whole
   analysis (lowering, two pivots, exact refinement, force view) against the baseline of
   one coal distance query of the two meshes at the first-contact pose.
+- ``thread/driver``: the same start searched with the default mesh driver against the
+  exact driver (interleaved), target at most 1.5 times.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..bench.timing import PROBLEMS, BenchRow, Cases, row, time_calls, with_ratios
+from ..bench.timing import (
+    PROBLEMS,
+    BenchRow,
+    Cases,
+    row,
+    time_calls,
+    time_interleaved,
+    with_ratios,
+)
 from ..io import load_problem
 from .analysis import analyse_start
 from .model import ThreadProblem
+from .search import Searcher
 from .sweep import searcher_for
 
 CASES = Cases()
@@ -44,3 +55,29 @@ def case_start(repeat: int) -> list[BenchRow]:
         ),
     ]
     return with_ratios(rows, BASELINE, {ROUTE: "<= 2000x"})
+
+
+EXACT = "analyse_start, driver='exact' (baseline)"
+MESH = "analyse_start, driver='mesh' (default)"
+
+
+@CASES.case("thread/driver")
+def case_driver(repeat: int) -> list[BenchRow]:
+    """Median time of one start's analysis by the mesh driver against the exact driver."""
+    p = load_problem(PROBLEMS / "thread_m8_three_point.toml", ThreadProblem)
+    start = p.start
+    if start is None:
+        return []
+    mesh = searcher_for(p.geometry, p.mesh_deflection_deg)
+    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact")
+    n = max(repeat // 50, 2)
+    times = time_interleaved(
+        {
+            EXACT: lambda: analyse_start(exact, start, p.mu, p.mass, p.push),
+            MESH: lambda: analyse_start(mesh, start, p.mu, p.mass, p.push),
+        },
+        n,
+        warmup=1,
+    )
+    rows = [row("thread/driver", name, t) for name, t in times.items()]
+    return with_ratios(rows, EXACT, {MESH: "<= 1.5x"})

@@ -241,7 +241,7 @@ class Searcher:
 
     # ----- coal -----------------------------------------------------------------------
     def mesh_distance(
-        self, pose: Pose, cells: Sequence[int] | None = None
+        self, pose: Pose, cells: Sequence[int] | np.ndarray | None = None
     ) -> tuple[float, np.ndarray, np.ndarray, int, int]:
         """Coal distance of the meshes: ``(d, bolt point, nut point, bolt facet, nut facet)``.
 
