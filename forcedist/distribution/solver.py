@@ -171,18 +171,34 @@ _LOCK = threading.Lock()
 _GETTERS: dict[type, Callable[[Any], tuple]] = {}
 
 
-def _fields_of(cls: type) -> Callable[[Any], tuple]:
-    """One ``attrgetter`` of the array fields of the dataclass ``cls`` (a tuple of values).
+_IMMUTABLE = frozenset({"str", "float", "int", "bool", "complex", "None", "tuple[str, ...]"})
+"""Annotations of values that cannot change in place (what the snapshot skips)."""
 
-    The fields annotated as arrays (others are immutable values of a frozen dataclass);
-    every field where an annotation does not say.
+
+def _snapshot_fields(cls: type) -> tuple[str, ...]:
+    """The fields of the dataclass ``cls`` that the kept-structure snapshot reads.
+
+    Every field but those annotated as immutable scalars (``float``, ``str | None``,
+    ``tuple[str, ...]``, ...): an array may sit in a field of any other annotation
+    (``np.ndarray``, ``numpy.typing.NDArray``, an alias, ``Any``), and one changed in place
+    must be seen.
     """
+
+    def immutable(annotation: Any) -> bool:
+        if annotation in (str, float, int, bool, complex, type(None)):
+            return True
+        if not isinstance(annotation, str):
+            return False
+        return all(part.strip() in _IMMUTABLE for part in annotation.split("|"))
+
+    return tuple(f.name for f in dataclasses.fields(cls) if not immutable(f.type))
+
+
+def _fields_of(cls: type) -> Callable[[Any], tuple]:
+    """One ``attrgetter`` of the :func:`_snapshot_fields` of ``cls`` (a tuple of values)."""
     getter = _GETTERS.get(cls)
     if getter is None:
-        fields = dataclasses.fields(cls)
-        names = [f.name for f in fields if "ndarray" in str(f.type)]
-        if not names or any(f.type in ("Any", "object", Any, object) for f in fields):
-            names = [f.name for f in fields]
+        names = _snapshot_fields(cls)
         one = operator.attrgetter(*names) if names else (lambda item: ())
         getter = _GETTERS[cls] = one if len(names) != 1 else (lambda item: (one(item),))
     return getter
@@ -273,22 +289,26 @@ def _newton_route(kept: _Structure | None, layout: Layout, least: LeastNorm) -> 
     Its kernel is kept with a kept structure, else built for this layout.
     """
     if kept is None:
-        kernel = NewtonKernel.of(layout, least, "min_norm")
-        return None if kernel is None else kernel.solve(layout)
-    if kept.newton is None:
+        own = NewtonKernel.of(layout, least, "min_norm")
+        return None if own is None else own.solve(layout)
+    kernel = kept.newton  # (read once: a concurrent call may replace it)
+    if kernel is None:
         found = NewtonKernel.of(kept.layout, least, "min_norm")
-        kept.newton = False if found is None else found
-    if kept.newton and kept.newton.Y is None:  # (made by the polish, without a cold start)
-        kept.newton.Y = least.Y
-    return kept.newton.solve(layout) if kept.newton else None
+        kernel = kept.newton = False if found is None else found
+    if not kernel:
+        return None
+    if kernel.Y is None:  # (made by the polish, without a cold start)
+        kernel.Y = least.Y
+    return kernel.solve(layout)
 
 
 def _polisher(kept: _Structure, objective: str) -> NewtonKernel | None:
     """The kept structure's dual Newton polish (:meth:`NewtonKernel.polish`), if it applies."""
-    if kept.newton is None:
+    kernel = kept.newton  # (read once: a concurrent call may replace it)
+    if kernel is None:
         found = NewtonKernel.of(kept.layout, kept.least, objective)
-        kept.newton = False if found is None else found
-    return kept.newton or None
+        kernel = kept.newton = False if found is None else found
+    return kernel or None
 
 
 def closed_form(
