@@ -573,6 +573,6 @@ def _iterate_one(
     if not (p > 0.0 and math.isfinite(p)):
         return None
     gap = xz / p
-    if not abs(gap) <= GAP_RTOL or not np.all(np.isfinite(lam)):
+    if not abs(gap) <= GAP_RTOL or not np.isfinite(lam).all():
         return None
     return OneResult(np.array(X), lam, g, it, gap)

@@ -211,7 +211,9 @@ class Scaling:
             cost = self.cost * self.beta**2 / beta**2
         else:
             cost = _cost(0.0, beta * self.col * program.q)
-        return dataclasses.replace(self, beta=beta, cost=cost)
+        other = Scaling.__new__(Scaling)  # (dataclasses.replace re-runs __init__: slower)
+        object.__setattr__(other, "__dict__", {**self.__dict__, "beta": beta, "cost": cost})
+        return other
 
     # ----- data ----------------------------------------------------------------------
     def a_factors(self, A: sp.csc_matrix) -> np.ndarray:
@@ -254,7 +256,9 @@ class Scaling:
         x = None if raw.x is None else self.beta * self.col * np.asarray(raw.x)
         z = None if raw.z is None else self.row * np.asarray(raw.z) / (self.cost * self.beta)
         obj = float(raw.objective) / self.cost
-        return dataclasses.replace(raw, x=x, z=z, objective=obj)
+        out = type(raw).__new__(type(raw))  # a copy with the three fields replaced
+        out.__dict__ = {**raw.__dict__, "x": x, "z": z, "objective": obj}
+        return out
 
 
 def _cost(p_top: float, q: np.ndarray) -> float:

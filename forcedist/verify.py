@@ -712,7 +712,7 @@ def polish(
     (unchanged) when that moves it by more than ``POLISH_REACH F``.
     """
     x0 = np.array(x[: layout.nx], dtype=float)
-    if not np.all(np.isfinite(x0)):
+    if not np.isfinite(x0).all():
         return x0
     s = _static(layout).metric
     out = _polish(layout, x0, cone_mu, iterations, s)

@@ -69,6 +69,7 @@ def test_quadruped_misses_are_polished_by_dual_newton():
         assert pol.last_route == "solver" and got.solver == POLISHED
         assert want.solver == "clarabel"
         assert got.info["solves"] == 1 and 0 <= got.info["newton_iterations"] <= 3
+        assert got.info["solver_settings"] == want.info["solver_settings"]
         assert got.message == fsolver.POLISH_MESSAGE
         _equal_optima(got, want)
         assert _kkt_multipliers(got)

@@ -137,7 +137,7 @@ def _result(solver: clarabel.DefaultSolver | None, start: float, error: str = ""
     if claimed != "optimal":
         return RawResult(status, None, float("nan"), elapsed, word, claimed=claimed)
     x = np.asarray(sol.x)
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         return RawResult("solver_error", None, float("nan"), elapsed, f"{word} (non-finite x)")
     return RawResult(
         status, x, float(sol.obj_val), elapsed, word, np.asarray(sol.z), claimed=claimed

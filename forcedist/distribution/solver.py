@@ -699,7 +699,7 @@ def equilibrium_duals(program: ConicProgram, raw: RawResult) -> np.ndarray | Non
     if raw.z is None or rows is None or raw.claimed != "optimal":
         return None
     y = np.asarray(raw.z, dtype=float)[rows].copy()
-    return y if np.all(np.isfinite(y)) else None
+    return y if np.isfinite(y).all() else None
 
 
 def gated_solution(
@@ -1177,10 +1177,11 @@ class NewtonKernel:
         if raw.claimed != "optimal" or raw.x is None:
             return None
         lam0 = equilibrium_duals(program, raw)
-        if lam0 is None or not np.all(np.isfinite(lam0)):
+        if lam0 is None or not np.isfinite(lam0).all():
             return None
         label = f"{getattr(backend, 'label', backend.name)} + {POLISH_LABEL}"
-        return self.solve(layout, lam0, label, raw.solve_time_s)
+        used = None if backend.last_settings is None else dict(backend.last_settings)
+        return self.solve(layout, lam0, label, raw.solve_time_s, used)
 
     def solve(
         self,
@@ -1188,12 +1189,14 @@ class NewtonKernel:
         lam0: np.ndarray | None = None,
         label: str | None = None,
         solver_time: float = 0.0,
+        settings: dict[str, Any] | None = None,
     ) -> Solution | None:
         """The certified and gated Solution of ``layout`` (its load ``w``), or ``None``.
 
         ``lam0``: the starting multipliers (default :meth:`start`); ``label``: the
         Solution's ``solver`` (default :data:`NEWTON_LABEL`); ``solver_time`` [s]: the time
-        of the solve that gave ``lam0``, added to ``solve_time_s``.
+        of the solve that gave ``lam0``, added to ``solve_time_s``; ``settings``: that
+        solver's settings (``info["solver_settings"]``, as :class:`SolvedKernel`'s).
         """
         start = time.perf_counter()
         w = layout.w
@@ -1223,6 +1226,8 @@ class NewtonKernel:
         }
         if adm is not None:
             info["admissibility"] = adm
+        if settings is not None:
+            info["solver_settings"] = settings
         sd["info"] = info
         if label is not None:
             sd["solver"] = label
