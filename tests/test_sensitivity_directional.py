@@ -438,7 +438,9 @@ def test_bound_pinned_at_a_tripod_is_dependent_and_one_sided() -> None:
     leave the feasible set (refused).
     """
     p = fd.load_problem(PROBLEMS / "hexapod_tripod_slope.toml")
-    sol = fd.solve(p, solver_options=TIGHT)
+    # the pin is the pinned program's own route's value (the active-set polish: the bound
+    # holds fn_0 at exactly that number; a dual Newton polish differs in the last digits)
+    sol = fd.solve(p, solver_options=TIGHT, polish="active-set")
     cs = list(p.contacts)
     cs[0] = dataclasses.replace(cs[0], fn_max=float(sol.metrics.normal[0]))
     q = p.replace(contacts=tuple(cs))
