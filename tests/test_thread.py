@@ -721,3 +721,26 @@ def test_culled_candidates_give_the_full_least_gap(rh):
         assert culled[0] >= full[0] - 1e-15
         if full[0] <= 0.0:
             assert culled[0] == pytest.approx(full[0], abs=1e-15)
+
+
+def test_rolling_pivots_on_the_three_point_file():
+    """``Searcher(pivot="roll")`` (experimental): the pivots roll to the lowest points of
+    their valleys, so the three-point file reaches the same state with every contact's depth
+    below 1e-8 m and no test point of either solid overlapping the other beyond that; the
+    new contacts are distinct minima (a gap maximum of at least ``DISTINCT`` on the path
+    between every pair).
+    """
+    from forcedist.thread.search import DISTINCT, Searcher
+
+    roll = Searcher(GEO, 0.5, pivot="roll")
+    p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
+    a = analyse_start(roll, p.start, p.mu, p.mass, p.push)
+    assert a.state == "stable_three_point" and len(a.contacts) == 3
+    assert all(abs(c.depth) < 1e-8 for c in a.contacts)
+    assert roll.min_gap(a.pose, [])[0] > -1e-8
+    params = roll.bolt_params(a.pose, np.array([c.point for c in a.contacts]))
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert roll.barrier(a.pose, params[i : i + 1], params[j])[0] >= DISTINCT
+    with pytest.raises(InputError):
+        Searcher(GEO, 0.5, pivot="slide")

@@ -221,6 +221,8 @@ def analyse_start(
         return res
     if stop == "one_point":
         return _finish(searcher, start, "one_point", [c1], pose, history, path, F, mu)
+    if searcher.pivot == "roll":
+        return _rolling_steps(searcher, start, c1, pose, history, path, F, mu, path_points, stop)
     # step 2: pivot about the first contact, about the load's moment
     p1 = c1.point
     tau = np.cross(com - p1, F)
@@ -279,6 +281,101 @@ def analyse_start(
     res = _finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
     res.restoring, res.pivot = restoring, (c1.point, axis)
     return res
+
+
+def _rolling_steps(
+    searcher: Searcher,
+    start: Start,
+    c1: ThreadContact,
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+    path_points: int,
+    stop: str,
+) -> StartAnalysis:
+    """Steps 2 and 3 with rolling pivots (``Searcher(pivot="roll")``, docs/design.md §33)."""
+    geo = searcher.geo
+    com_b = geo.mass_centre
+
+    # step 2: pivot about the (rolling) first contact, about the load's moment about it
+    def axis2(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        tau = np.cross(at.apply(com_b) - piv[0], F)
+        return piv[0], tau / max(float(np.linalg.norm(tau)), 1e-300)
+
+    turn = searcher.roll_until_contact(pose, [c1.point], axis2, PHI_MAX)
+    path.extend(_com_path(turn.poses, com_b, path_points))
+    if turn.point is None:
+        res = _finish(searcher, start, "one_point", [c1], turn.pose, history, path, F, mu)
+        res.pivot = axis2(turn.pose, turn.pivots)
+        return res
+    pose = turn.pose
+    c1 = refine(geo, pose, turn.pivots[0])
+    c2 = refine(geo, pose, turn.point)
+    com = pose.apply(com_b)
+    # step 3: rotate about the two-contact axis
+    axis = c2.point - c1.point
+    axis = axis / float(np.linalg.norm(axis))
+    moment = float(axis @ np.cross(com - c1.point, F))
+    scale = float(np.linalg.norm(F)) * geo.pitch
+    if moment < 0:
+        axis, moment = -axis, -moment
+    if moment <= MOMENT_TOL * scale:
+        # dz/dφ = 0: the second derivative decides
+        restoring = _curvature(com, c1.point, axis) > 0
+        state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+        history.append(Stage(state, [c1, c2], com))
+        res = _finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
+        res.restoring, res.pivot = restoring, (c1.point, axis)
+        return res
+    history.append(Stage("unstable_two_point", [c1, c2], com))
+    if stop == "two_point":
+        res = _finish(searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu)
+        res.restoring, res.pivot = False, (c1.point, axis)
+        return res
+    sense = axis
+
+    def axis3(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        a = piv[1] - piv[0]
+        a = a / float(np.linalg.norm(a))
+        return piv[0], (a if float(a @ sense) >= 0.0 else -a)
+
+    def com_stop(at: Pose, centre: np.ndarray, a: np.ndarray) -> float:
+        return _com_min_angle(at.apply(com_b), centre, a)
+
+    turn = searcher.roll_until_contact(pose, [c1.point, c2.point], axis3, PHI_MAX, com_stop)
+    path.extend(_com_path(turn.poses, com_b, path_points))
+    if turn.point is not None:
+        pose3 = turn.pose
+        c1, c2 = (refine(geo, pose3, p) for p in turn.pivots)
+        c3 = refine(geo, pose3, turn.point)
+        com3 = pose3.apply(com_b)
+        history.append(Stage("stable_three_point", [c1, c2, c3], com3, turn.angle))
+        res = _finish(
+            searcher, start, "stable_three_point", [c1, c2, c3], pose3, history, path, F, mu
+        )
+        res.pivot = axis3(pose3, turn.pivots)
+        return res
+    end = turn.pose
+    c1, c2 = (refine(geo, end, p) for p in turn.pivots)
+    com_end = end.apply(com_b)
+    if turn.end == "stop":
+        state, restoring = "quasi_stable_two_point", True
+    else:
+        state, restoring = "unstable_two_point", False
+    history.append(Stage(state, [c1, c2], com_end, turn.angle))
+    res = _finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
+    res.restoring, res.pivot = restoring, axis3(end, turn.pivots)
+    return res
+
+
+def _com_path(poses: list[Pose], com_b: np.ndarray, k: int) -> list[np.ndarray]:
+    """Up to ``k`` centre-of-mass positions [m] along a rotation's poses (after the first)."""
+    rest = poses[1:]
+    if len(rest) > k:
+        rest = [rest[i] for i in np.linspace(0, len(rest) - 1, k).round().astype(int)]
+    return [p.apply(com_b) for p in rest]
 
 
 def _curvature(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:

@@ -12,11 +12,11 @@
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-In the rotations a new contact is sought farther than ``EXCLUDE · P`` from the pivots, by
-the bolt mesh's vertices against the exact nut and the nut mesh's vertices against the
-exact bolt (:meth:`Searcher.min_gap`), bisected in the angle; with ``driver="mesh"``
-coal's distance first advances the rotation (:meth:`Searcher.mesh_rotation`).  Every
-contact is then refined on the exact surfaces (:func:`refine`).
+A new contact is sought farther than ``EXCLUDE · P`` from fixed pivots by the mesh
+vertices against the other exact solid (:meth:`Searcher.min_gap`), bisected in the angle;
+``driver="mesh"``: coal first advances the rotation (:meth:`Searcher.mesh_rotation`);
+``pivot="roll"``: the pivots roll and a new contact is a distinct local minimum of the exact
+gap (:meth:`Searcher.roll_until_contact`).  Contacts are refined exactly (:func:`refine`).
 """
 
 from __future__ import annotations
@@ -49,6 +49,21 @@ TOUCH = 1e-8
 EXCLUDE = 1.5
 """A new contact lies farther than ``EXCLUDE · P`` from the existing ones (a rolling line
 contact of the chamfer on the countersink is one contact, not several)."""
+DISTINCT = 1e-7
+"""``δ`` [m] of the rolling search: two local minima of the exact gap are distinct contacts
+when the gap rises by at least this between them (:meth:`Searcher.barrier`); ten times
+:data:`TOUCH`, a hundred times :data:`ROLL_TOL`."""
+ROLL_TOL = 1e-9
+"""A rolled pivot's exact gap [m] is closed to within this (:meth:`Searcher.roll`)."""
+SURFACE_XTOL = 1e-11
+"""Smallest step [m] of the pivots' local minimum search (:meth:`Searcher.surface_min`)."""
+SURFACE_ITER = 400
+"""Most moves of that search."""
+BASIN_CHUNKS = 8
+"""Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
+PIVOTS = ("fixed", "roll")
+"""How the rotations treat their pivots: fixed (new contacts beyond ``EXCLUDE · P``) or
+rolling (new contacts are distinct local minima of the exact gap; experimental)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 NEAR = 3.0
@@ -192,6 +207,35 @@ class SearchStage:
     com_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
+@dataclass
+class Turn:
+    """The end of one rolling rotation (:meth:`Searcher.rotate_until_contact`).
+
+    Attributes
+    ----------
+    angle
+        Total angle turned [rad].
+    pose
+        The pose reached.
+    pivots
+        The rolled pivots there (world points) [m].
+    point
+        The new contact's touching test point (world) [m], or ``None``.
+    end
+        ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point)
+        or ``"limit"``.
+    poses
+        The poses passed.
+    """
+
+    angle: float
+    pose: Pose
+    pivots: list[np.ndarray]
+    point: np.ndarray | None
+    end: str
+    poses: list[Pose]
+
+
 class Searcher:
     """The meshes and queries of one thread pair.
 
@@ -205,13 +249,25 @@ class Searcher:
         ``"mesh"``: coal's mesh distance drives the rotations of steps 2 and 3 until the
         meshes are within :attr:`chord` of a new contact, and the exact solids finish;
         ``"exact"``: the vertex test against the exact solids drives them throughout.
+    pivot
+        ``"fixed"``: the rotations turn about fixed pivots and a new contact lies beyond
+        ``EXCLUDE · P``; ``"roll"`` (experimental, exact driver only): the pivots roll
+        (:meth:`roll_until_contact`) and a new contact is a distinct local minimum of the
+        exact gap (docs/design.md §33).
     """
 
     def __init__(
-        self, geo: ThreadGeometry, deflection_deg: float = DEFLECTION_DEG, driver: str = "exact"
+        self,
+        geo: ThreadGeometry,
+        deflection_deg: float = DEFLECTION_DEG,
+        driver: str = "exact",
+        pivot: str = "fixed",
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))
+        if pivot not in PIVOTS:
+            raise InputError("pivot", "unknown pivot rule", pivot, list(PIVOTS))
+        self.pivot = pivot
         self.geo = geo
         self.bolt: ThreadMesh = bolt_mesh(geo, deflection_deg)
         self.nut: ThreadMesh = nut_mesh(geo, deflection_deg)
@@ -530,6 +586,264 @@ class Searcher:
                 return hi, pose.rotated(centre, axis, hi)
             phi, g = nxt, g_next
         return None
+
+    # ----- the rolling pivot and distinct contacts ------------------------------------
+    def surface_gap(self, pose: Pose, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The exact separation function on the bolt surface: ``nut_gap`` of the bolt point.
+
+        ``theta``, ``z`` [rad, m] (any matching shapes) are the bolt's cylindrical
+        parameters, ``z`` clipped to the bolt; the value [m] is the nut's signed function at
+        the bolt surface point placed by ``pose`` (zero: touching, negative: overlapping).
+        Its local minima are the contacts (docs/design.md §33).
+        """
+        geo = self.geo
+        th = np.asarray(theta, dtype=float)
+        zz = np.clip(np.asarray(z, dtype=float), 0.0, geo.length)
+        r = geo.bolt_radius(th, zz)
+        xb = np.stack([r * np.cos(th), r * np.sin(th), zz], axis=-1)
+        return geo.nut_gap(pose.apply(xb))
+
+    def surface_min(
+        self, pose: Pose, theta: float, z: float, h0: float | None = None
+    ) -> tuple[float, float, float]:
+        """Local minimum of :meth:`surface_gap` from ``(theta, z)``: ``(θ, z, gap)``.
+
+        A vectorised multi-scale pattern search on the arc length ``r θ`` and ``z``, along
+        the parameter axes, their diagonals, the helix and the normal to it (the directions
+        of the solids' edges), at steps ``h0 · 2^-j`` down to :data:`SURFACE_XTOL`.
+        """
+        geo = self.geo
+        r0 = max(float(geo.bolt_radius(np.asarray(theta), np.asarray(z))), 1e-4)
+        h0 = geo.pitch / 16 if h0 is None else h0
+        slope = geo.hand * geo.lead / (2 * math.pi * r0)  # dz/ds along the helix
+        dirs = np.array([[1, 0], [0, 1], [1, 1], [1, -1], [1, slope], [-slope, 1]], dtype=float)
+        dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+        dirs = np.vstack([dirs, -dirs])
+        n_scales = max(1, math.ceil(math.log2(h0 / SURFACE_XTOL)))
+        steps = h0 * 0.5 ** np.arange(n_scales)
+        ds = (dirs[:, None, :] * steps[None, :, None]).reshape(-1, 2)
+        th, zz = float(theta), min(max(float(z), 0.0), geo.length)
+        best = float(self.surface_gap(pose, np.asarray(th), np.asarray(zz)))
+        for _ in range(SURFACE_ITER):
+            ths = th + ds[:, 0] / r0
+            zs = np.clip(zz + ds[:, 1], 0.0, geo.length)
+            values = self.surface_gap(pose, ths, zs)
+            i = int(np.argmin(values))
+            if not values[i] < best:
+                break
+            th, zz, best = float(ths[i]), float(zs[i]), float(values[i])
+        return th, zz, best
+
+    def barrier(self, pose: Pose, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Height [m] of the gap maximum between surface points ``a`` and ``b``.
+
+        ``a``, ``b``: bolt parameters ``(θ, z)``, shapes ``(k, 2)`` and ``(2,)``.  Along the
+        straight path in ``(θ, z)`` (the shorter way round; helices and circles, the solids'
+        edge directions, are straight there) :meth:`surface_gap` is sampled every ``P/64``
+        at most; the result is its maximum minus the larger end value.  Two minima are
+        distinct contacts when it is at least :data:`DISTINCT`.
+        """
+        a = np.atleast_2d(np.asarray(a, dtype=float))
+        dth = (b[0] - a[:, 0] + math.pi) % (2 * math.pi) - math.pi
+        dz = b[1] - a[:, 1]
+        r = self.geo.size.d / 2
+        length = float(np.max(np.hypot(r * dth, dz))) if len(a) else 0.0
+        n = int(min(max(8, math.ceil(length / (self.geo.pitch / 64))), 512))
+        s = np.linspace(0.0, 1.0, n + 1)
+        th = a[:, 0, None] + s[None, :] * dth[:, None]
+        zz = a[:, 1, None] + s[None, :] * dz[:, None]
+        f = self.surface_gap(pose, th, zz)
+        ends = np.maximum(f[:, 0], f[:, -1])
+        return np.max(f, axis=1) - ends
+
+    def bolt_params(self, pose: Pose, x: np.ndarray) -> np.ndarray:
+        """Bolt cylindrical parameters ``(θ, z)`` of world points ``x`` ``(k, 3)``: ``(k, 2)``."""
+        xb = pose.inverse(np.atleast_2d(x))
+        return np.column_stack([np.arctan2(xb[:, 1], xb[:, 0]), xb[:, 2]])
+
+    def outside_basins(self, pose: Pose, x: np.ndarray, pivots: list[np.ndarray]) -> np.ndarray:
+        """Mask of world points ``x`` ``(k, 3)`` not in the valley of any pivot.
+
+        A point is in a pivot's valley when the gap maximum on the path between them
+        (:meth:`barrier`) is below :data:`DISTINCT`: its local minimum is not a new contact.
+        """
+        out = np.ones(len(x), dtype=bool)
+        if not len(x) or not pivots:
+            return out
+        a = self.bolt_params(pose, x)
+        for p in pivots:
+            b = self.bolt_params(pose, p)[0]
+            out &= self.barrier(pose, a, b) >= DISTINCT
+        return out
+
+    def roll(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        subset: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[Pose, list[np.ndarray]]:
+        """Re-find the pivots as the lowest points of their valleys and restore contact.
+
+        Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
+        lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
+        descends again from there; the bolt is then translated by the least-norm ``t`` that
+        closes every pivot's gap to first order (``n_j · t = -g_j / |∇g_j|``), until every
+        gap is within :data:`ROLL_TOL` and no point of a valley lies lower.  ``subset``:
+        the test points (:meth:`candidates`).  Returns the pose and the pivots (world).
+        """
+        geo = self.geo
+        params = [self.bolt_params(pose, p)[0] for p in pivots]
+        for _ in range(8):
+            found = [self.surface_min(pose, float(q[0]), float(q[1])) for q in params]
+            x, g = self._gaps(pose, subset)
+            deeper = False
+            for j, f in enumerate(found):
+                pivot = pose.apply(geo.bolt_point(f[0], f[1]))
+                low = np.flatnonzero(g < f[2] - ROLL_TOL)
+                low = low[np.argsort(g[low])][:256]
+                if not len(low):
+                    continue
+                inside = ~self.outside_basins(pose, x[low], [pivot])
+                if inside.any():
+                    q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
+                    again = self.surface_min(pose, float(q[0]), float(q[1]))
+                    if again[2] < f[2] - ROLL_TOL:
+                        found[j], deeper = again, True
+            params = [np.array(f[:2]) for f in found]
+            gaps = np.array([f[2] for f in found])
+            if not deeper and np.all(np.abs(gaps) <= ROLL_TOL):
+                break
+            rows = []
+            for q in params:
+                xq = pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+                n, scale = _gradient(geo.nut_gap, xq)
+                rows.append(n * scale)
+            t = np.linalg.lstsq(np.array(rows), -gaps, rcond=None)[0]
+            pose = Pose(pose.R, pose.t + t)
+        points = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+        return pose, points
+
+    def touching(
+        self, pose: Pose, pivots: list[np.ndarray], subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[float, np.ndarray | None]:
+        """Least exact gap [m] of the test points outside the pivots' valleys, and its point.
+
+        The point (world) is returned when that gap is ``<= 0`` and the local minimum below
+        it (:meth:`surface_min`) is itself outside every valley: a new contact.  Points are
+        examined in order of their gap, in chunks, until one qualifies or the gaps turn
+        positive beyond :data:`BASIN_CHUNKS` chunks (the last gap examined then bounds the
+        least one below).
+        """
+        x, g = self._gaps(pose, subset)
+        if not len(g):
+            return math.inf, None
+        order = np.argsort(g)
+        size = 32
+        for k in range(0, len(order), size):
+            idx = order[k : k + size]
+            mask = self.outside_basins(pose, x[idx], pivots)
+            for i in idx[mask]:
+                if g[i] > 0.0:
+                    return float(g[i]), None
+                q = self.bolt_params(pose, x[i])[0]
+                th, z, _ = self.surface_min(pose, float(q[0]), float(q[1]))
+                bottom = pose.apply(self.geo.bolt_point(th, z))[None, :]
+                if self.outside_basins(pose, bottom, pivots)[0]:
+                    return float(g[i]), x[i]
+            if g[idx[-1]] > 0.0 and k >= BASIN_CHUNKS * size:
+                return float(g[idx[-1]]), None
+        return math.inf, None
+
+    def _gaps(
+        self, pose: Pose, subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World positions ``(k, 3)`` and exact gaps ``(k,)`` of the (subset of) test points."""
+        bp, npts = self._bolt_points, self._nut_inner
+        if subset is not None:
+            bp, npts = bp[subset[0]], npts[subset[1]]
+        vb = pose.apply(bp)
+        gb = self.geo.nut_gap(vb)
+        gn = self.geo.bolt_gap(pose.inverse(npts))
+        return np.vstack([vb, npts]).reshape(-1, 3), np.concatenate([gb, gn])
+
+    def roll_until_contact(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        axis_of: Callable[[Pose, list[np.ndarray]], tuple[np.ndarray, np.ndarray]],
+        limit: float,
+        stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
+    ) -> Turn:
+        """Turn the bolt about its rolling pivots until a new contact appears.
+
+        ``axis_of(pose, pivots) -> (centre, unit axis)`` gives the rotation axis at a pose
+        (the sense is kept continuous); after each increment the pivots roll
+        (:meth:`roll`) and the axis moves with them.  A new contact is a test point with
+        gap ``<= 0`` outside the pivots' valleys (:meth:`touching`); the increment that
+        meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
+        angle from a pose at which the rotation stops anyway (the centre of mass's lowest
+        point); ``limit``: the largest total angle [rad].
+        """
+        geo = self.geo
+        pose, pivots = self.roll(pose, pivots)
+        centre, axis = axis_of(pose, pivots)
+        reach = float(np.max(np.linalg.norm(pose.apply(self.bolt.vertices) - centre, axis=1)))
+        reach += geo.pitch
+        coarse = geo.pitch / 40 / reach  # no feature is thinner than P/40 of motion
+        window, slack = geo.pitch / 4 / reach, geo.pitch / 40
+        cb = pose.inverse(pivots[0])
+        ref: dict = {}
+
+        def recull(phi: float, at: Pose) -> None:
+            c = at.apply(cb)
+            rb = np.linalg.norm(at.apply(self._bolt_points) - c, axis=1)
+            rn = np.linalg.norm(self._nut_inner - c, axis=1)
+            ref.update(
+                phi=phi, c=c, sub=self.candidates(at, rb * window + slack, rn * window + slack)
+            )
+
+        def test(phi: float, at: Pose, piv: list[np.ndarray]) -> tuple[float, np.ndarray | None]:
+            if phi - ref["phi"] > window or np.linalg.norm(at.apply(cb) - ref["c"]) > slack:
+                recull(phi, at)
+            return self.touching(at, piv, ref["sub"])
+
+        def advance(state: tuple, step: float) -> tuple:
+            at, piv, c0, a0 = state
+            moved, piv2 = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
+            c1, a1 = axis_of(moved, piv2)
+            return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1)
+
+        state = (pose, pivots, centre, axis)
+        recull(0.0, pose)
+        phi = 0.0
+        poses = [pose]
+        g, point = test(phi, pose, pivots)
+        if point is not None:
+            return Turn(0.0, pose, pivots, point, "contact", poses)
+        while phi < limit - 1e-15:
+            step = min(max(0.5 * g / reach, coarse), limit - phi)
+            stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
+            ending = stop <= step
+            step = min(step, stop)
+            trial = advance(state, step)
+            g_t, point = test(phi + step, trial[0], trial[1])
+            if point is not None:
+                lo, hi, hit = 0.0, step, (trial, point)
+                while hi - lo > ANGLE_TOL:
+                    mid = 0.5 * (lo + hi)
+                    t_mid = advance(state, mid)
+                    _, p_m = test(phi + mid, t_mid[0], t_mid[1])
+                    if p_m is not None:
+                        hi, hit = mid, (t_mid, p_m)
+                    else:
+                        lo = mid
+                poses.append(hit[0][0])
+                return Turn(phi + hi, hit[0][0], hit[0][1], hit[1], "contact", poses)
+            state, phi, g = trial, phi + step, g_t
+            poses.append(state[0])
+            if ending:
+                return Turn(phi, state[0], state[1], None, "stop", poses)
+        return Turn(phi, state[0], state[1], None, "limit", poses)
 
 
 def _deviation(mesh: ThreadMesh, gap, r_max: float) -> float:
