@@ -744,3 +744,77 @@ def test_rolling_pivots_on_the_three_point_file():
             assert roll.barrier(a.pose, params[i : i + 1], params[j])[0] >= DISTINCT
     with pytest.raises(InputError):
         Searcher(GEO, 0.5, pivot="slide")
+
+
+@pytest.fixture(scope="module")
+def rolling():
+    from forcedist.thread.search import Searcher
+
+    return Searcher(GEO, 0.5, pivot="roll")
+
+
+def test_valley_rule_keeps_a_line_contact_one_and_tells_turns_apart(rh):
+    """The distinct-contact rule of the rolling search (docs/design.md §33): at the coaxial
+    rest the flanks touch along the helix, so two touching points a radian apart on it lie
+    in one valley (no gap rise of ``DISTINCT`` between them); the same flank one turn up
+    is another valley (the crest between them rises by far more than ``DISTINCT``).
+    """
+    from forcedist.thread.search import DISTINCT
+
+    # one lead deeper than the rest computed there (a lead along z maps the thread to itself)
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(0.3 * GEO.pitch, 2 * GEO.lead, 4001)
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a = np.array([[0.0, z0]])
+    along = np.array([1.0, z0 + GEO.hand * GEO.lead / (2 * math.pi)])
+    up = np.array([0.0, z0 + GEO.pitch])
+    for q in (a[0], along, up):
+        assert abs(float(rh.surface_gap(pose, q[0], q[1]))) < 1e-9  # all three touch
+    assert rh.barrier(pose, a, along)[0] < DISTINCT
+    assert rh.barrier(pose, a, up)[0] > 100 * DISTINCT
+
+
+def _two_point(rolling):
+    p = fd.load_problem(PROBLEMS / "thread_m8_two_point.toml")
+    assert p.geometry == GEO
+    return p
+
+
+def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monkeypatch):
+    """A start whose contacts are deeper than ``DEPTH_TOL · P`` (here: a tolerance made
+    tiny) or whose pivots cannot be kept in contact within the correction cap is
+    ``search_failed`` with its reason, in the result, the headline and the Solution."""
+    from forcedist.thread import analysis, search
+    from forcedist.thread.answer import solution_of
+
+    p = _two_point(rolling)
+    ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert ok.state == "unstable_two_point" and ok.failure == ""
+    assert max(c.depth for c in ok.contacts) <= search.DEPTH_TOL * GEO.pitch
+    monkeypatch.setattr(analysis, "DEPTH_TOL", 1e-12)
+    deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert deep.state == "search_failed" and "refused" in deep.failure
+    sol = solution_of(deep, p.mu, 0.0)
+    assert sol.status == "solver_error" and sol.message == deep.failure
+    assert sol.result.headline.startswith("search failed")
+    assert sol.result.to_dict()["failure"] == deep.failure
+    monkeypatch.setattr(analysis, "DEPTH_TOL", search.DEPTH_TOL)
+    monkeypatch.setattr(search, "ROLL_CAP", 1e-12)
+    capped = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert capped.state == "search_failed" and capped.failure.startswith("step 2")
+
+
+def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
+    """The offset start's chamfer contact splits and rolls round the countersink into the
+    bore; with the twist correction every step stays closed (the translation-only
+    correction reached 0.47 mm): a three-point state with every depth and every test
+    point's overlap within ``DEPTH_TOL · P``."""
+    from forcedist.thread.search import DEPTH_TOL
+
+    p = fd.load_problem(PROBLEMS / "thread_m8_offset.toml")
+    assert p.geometry == GEO
+    a = analyse_start(rolling, p.start, p.mu, p.mass, p.push)
+    tol = DEPTH_TOL * GEO.pitch
+    assert a.state == "stable_three_point", a.failure
+    assert all(abs(c.depth) <= tol for c in a.contacts)
+    assert rolling.min_gap(a.pose, [])[0] >= -tol

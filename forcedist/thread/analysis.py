@@ -30,11 +30,13 @@ from ..wrench import DEFAULT_GRAVITY
 from . import forces as fv
 from .geometry import HELICAL, ThreadGeometry
 from .search import (
+    DEPTH_TOL,
     LINE_TOL,
     PHI_MAX,
     Pose,
     Searcher,
     ThreadContact,
+    Turn,
     line_direction,
     refine,
     start_rotation,
@@ -47,8 +49,10 @@ STATES = (
     "line",
     "one_point",
     "no_contact",
+    "search_failed",
 )
-"""Every final state, best first."""
+"""Every final state, best first; ``search_failed``: the rolling pivots could not be kept
+in contact (:attr:`StartAnalysis.failure` says why), so there is no state to report."""
 
 MOMENT_TOL = 1e-9
 """Relative axis moment ``|a · M| / (|F| P)`` below which ``dz_c/dφ`` counts as zero."""
@@ -144,6 +148,11 @@ class StartAnalysis:
         ``stable_three_point``, ``quasi_stable_two_point`` and ``line``).
     note
         The disagreement in words, or ``""``.
+    helical
+        Whether every contact lies on a helical nut feature below the countersink.
+    failure
+        ``search_failed``: why the search could not keep its pivots in contact (the
+        ``contacts`` and ``pose`` are the last ones it trusted, not a state); else ``""``.
     """
 
     start: Start
@@ -158,6 +167,7 @@ class StartAnalysis:
     agree: bool = True
     note: str = ""
     helical: bool = field(default=False)
+    failure: str = ""
 
     @property
     def margin(self) -> float | None:
@@ -219,10 +229,10 @@ def analyse_start(
             searcher, start, "line", _line_contacts(searcher, pose, c1), pose, history, path, F, mu
         )
         return res
-    if stop == "one_point":
-        return _finish(searcher, start, "one_point", [c1], pose, history, path, F, mu)
     if searcher.pivot == "roll":
         return _rolling_steps(searcher, start, c1, pose, history, path, F, mu, path_points, stop)
+    if stop == "one_point":
+        return _finish(searcher, start, "one_point", [c1], pose, history, path, F, mu)
     # step 2: pivot about the first contact, about the load's moment
     p1 = c1.point
     tau = np.cross(com - p1, F)
@@ -298,6 +308,13 @@ def _rolling_steps(
     """Steps 2 and 3 with rolling pivots (``Searcher(pivot="roll")``, docs/design.md §33)."""
     geo = searcher.geo
     com_b = geo.mass_centre
+    if stop == "one_point":  # the lowering's contact, closed like a pivot
+        at, piv, ok = searcher.roll(pose, [c1.point])
+        if not ok:
+            turn = Turn(0.0, at, piv, None, "failed", [], "the first contact could not be closed")
+            return _failed(start, turn, history, path, "step 1")
+        c1 = refine(geo, at, piv[0])
+        return _checked_finish(searcher, start, "one_point", [c1], at, history, path, F, mu)
 
     # step 2: pivot about the (rolling) first contact, about the load's moment about it
     def axis2(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -306,10 +323,12 @@ def _rolling_steps(
 
     turn = searcher.roll_until_contact(pose, [c1.point], axis2, PHI_MAX)
     path.extend(_com_path(turn.poses, com_b, path_points))
+    if turn.end == "failed":
+        return _failed(start, turn, history, path, "step 2")
     if turn.point is None:
-        res = _finish(searcher, start, "one_point", [c1], turn.pose, history, path, F, mu)
-        res.pivot = axis2(turn.pose, turn.pivots)
-        return res
+        c1 = refine(geo, turn.pose, turn.pivots[0])
+        res = _checked_finish(searcher, start, "one_point", [c1], turn.pose, history, path, F, mu)
+        return _set(res, None, axis2(turn.pose, turn.pivots))
     pose = turn.pose
     c1 = refine(geo, pose, turn.pivots[0])
     c2 = refine(geo, pose, turn.point)
@@ -326,14 +345,14 @@ def _rolling_steps(
         restoring = _curvature(com, c1.point, axis) > 0
         state = "quasi_stable_two_point" if restoring else "unstable_two_point"
         history.append(Stage(state, [c1, c2], com))
-        res = _finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
-        res.restoring, res.pivot = restoring, (c1.point, axis)
-        return res
+        res = _checked_finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
+        return _set(res, restoring, (c1.point, axis))
     history.append(Stage("unstable_two_point", [c1, c2], com))
     if stop == "two_point":
-        res = _finish(searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu)
-        res.restoring, res.pivot = False, (c1.point, axis)
-        return res
+        res = _checked_finish(
+            searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
+        )
+        return _set(res, False, (c1.point, axis))
     sense = axis
 
     def axis3(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -346,17 +365,18 @@ def _rolling_steps(
 
     turn = searcher.roll_until_contact(pose, [c1.point, c2.point], axis3, PHI_MAX, com_stop)
     path.extend(_com_path(turn.poses, com_b, path_points))
+    if turn.end == "failed":
+        return _failed(start, turn, history, path, "step 3")
     if turn.point is not None:
         pose3 = turn.pose
         c1, c2 = (refine(geo, pose3, p) for p in turn.pivots)
         c3 = refine(geo, pose3, turn.point)
         com3 = pose3.apply(com_b)
         history.append(Stage("stable_three_point", [c1, c2, c3], com3, turn.angle))
-        res = _finish(
+        res = _checked_finish(
             searcher, start, "stable_three_point", [c1, c2, c3], pose3, history, path, F, mu
         )
-        res.pivot = axis3(pose3, turn.pivots)
-        return res
+        return _set(res, None, axis3(pose3, turn.pivots))
     end = turn.pose
     c1, c2 = (refine(geo, end, p) for p in turn.pivots)
     com_end = end.apply(com_b)
@@ -365,9 +385,55 @@ def _rolling_steps(
     else:
         state, restoring = "unstable_two_point", False
     history.append(Stage(state, [c1, c2], com_end, turn.angle))
-    res = _finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
-    res.restoring, res.pivot = restoring, axis3(end, turn.pivots)
+    res = _checked_finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
+    return _set(res, restoring, axis3(end, turn.pivots))
+
+
+def _set(
+    res: StartAnalysis, restoring: bool | None, pivot: tuple[np.ndarray, np.ndarray]
+) -> StartAnalysis:
+    """Record the restoring sense and the last rotation's pivot, unless the start failed."""
+    if res.state != "search_failed":
+        res.restoring, res.pivot = restoring, pivot
     return res
+
+
+def _checked_finish(
+    searcher: Searcher,
+    start: Start,
+    state: str,
+    contacts: list[ThreadContact],
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+) -> StartAnalysis:
+    """:func:`_finish` after the hard check of the rolling search: every contact's depth of
+    intersection and the least exact gap of all test points within ``DEPTH_TOL · P``;
+    otherwise the start is refused (``search_failed``), not reported."""
+    tol = DEPTH_TOL * searcher.geo.pitch
+    worst = max((c.depth for c in contacts), default=0.0)
+    least = searcher.min_gap(pose, [])[0]
+    if worst > tol or least < -tol:
+        why = (
+            f"refused: contact depth {worst:.3g} m / least test-point gap {least:.3g} m "
+            f"beyond the tolerance {tol:.3g} m ({DEPTH_TOL:g} P)"
+        )
+        turn = Turn(0.0, pose, [c.point for c in contacts], None, "failed", [], why)
+        return _failed(start, turn, history, path, state)
+    return _finish(searcher, start, state, contacts, pose, history, path, F, mu)
+
+
+def _failed(
+    start: Start, turn: Turn, history: list[Stage], path: list[np.ndarray], step: str
+) -> StartAnalysis:
+    """The typed failure of a rolling rotation: no state, no force view, the reason."""
+    last = history[-1].contacts if history else []
+    return StartAnalysis(
+        start, "search_failed", last, turn.pose, history, np.array(path), None,
+        pivot=None, agree=True, note="", failure=f"{step}: {turn.failure}",
+    )  # fmt: skip
 
 
 def _com_path(poses: list[Pose], com_b: np.ndarray, k: int) -> list[np.ndarray]:

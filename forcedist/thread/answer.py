@@ -3,7 +3,8 @@
 Status (docs/design.md §Statuses, §33): ``optimal`` when the state's force view holds the
 load and the gate passed on the reported forces; ``infeasible`` when it cannot, with a
 verified certificate (a pivot twist for one or two contacts); ``inaccurate`` when neither
-could be checked.  A sweep is ``optimal`` when every start was decided (held or with a
+could be checked; ``solver_error`` when the contact search failed (``search_failed``, with
+its reason).  A sweep is ``optimal`` when every start was decided (held or with a
 verified certificate).
 """
 
@@ -30,6 +31,7 @@ WORDS = {
     "line": "seated on a line contact",
     "one_point": "one contact, the bolt topples",
     "no_contact": "no contact",
+    "search_failed": "search failed, no state",
 }
 
 
@@ -37,6 +39,8 @@ def headline_of(a: StartAnalysis) -> str:
     """One line, the answer first."""
     f = a.force
     text = WORDS[a.state]
+    if a.state == "search_failed":
+        return f"{text}: {a.failure}"
     if f is None:
         return text
     if a.state in ("stable_three_point", "line"):
@@ -127,6 +131,7 @@ class ThreadResult:
             out["five_components_held"] = None if f is None else f.five_held
             out["agree"] = a.agree
             out["note"] = a.note
+            out["failure"] = a.failure
             out["start"] = a.start.to_dict()
             out["pose"] = None if a.pose is None else a.pose.to_dict()
         else:
@@ -212,6 +217,8 @@ def solution_of(a: StartAnalysis, mu: float, elapsed: float) -> Solution:
     message = a.note
     if status == "inaccurate" and not message:
         message = "the force view could not be verified"
+    if a.state == "search_failed":
+        status, message = "solver_error", a.failure
     if a.state == "no_contact":
         message = "no contact: nothing holds the bolt against the load"
     return Solution(

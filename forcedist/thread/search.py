@@ -55,6 +55,15 @@ when the gap rises by at least this between them (:meth:`Searcher.barrier`); ten
 :data:`TOUCH`, a hundred times :data:`ROLL_TOL`."""
 ROLL_TOL = 1e-9
 """A rolled pivot's exact gap [m] is closed to within this (:meth:`Searcher.roll`)."""
+ROLL_CAP = 1.0 / 40.0
+"""Most total twist correction [pitches] of one rolled increment (:meth:`Searcher.roll`)."""
+ROLL_ITER = 40
+"""Most correction moves of one rolled increment."""
+DEPTH_TOL = 5e-6
+"""Largest depth of intersection [pitches] a rolling search's contacts may show; a deeper
+one is refused (state ``search_failed``), never reported (docs/design.md §33)."""
+ROLL_MIN_STEP = 1e-6
+"""Smallest rotation increment [rad] tried before a failed roll is reported."""
 SURFACE_XTOL = 1e-11
 """Smallest step [m] of the pivots' local minimum search (:meth:`Searcher.surface_min`)."""
 SURFACE_ITER = 400
@@ -222,10 +231,13 @@ class Turn:
     point
         The new contact's touching test point (world) [m], or ``None``.
     end
-        ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point)
-        or ``"limit"``.
+        ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point),
+        ``"limit"`` or ``"failed"`` (the pivots could not be kept in contact within
+        :data:`ROLL_TOL`: ``pose`` is the last pose that kept them, not a state).
     poses
         The poses passed.
+    failure
+        Why the rotation failed, or ``""``.
     """
 
     angle: float
@@ -234,6 +246,7 @@ class Turn:
     point: np.ndarray | None
     end: str
     poses: list[Pose]
+    failure: str = ""
 
 
 class Searcher:
@@ -681,19 +694,34 @@ class Searcher:
         pose: Pose,
         pivots: list[np.ndarray],
         subset: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> tuple[Pose, list[np.ndarray]]:
+    ) -> tuple[Pose, list[np.ndarray], bool]:
         """Re-find the pivots as the lowest points of their valleys and restore contact.
 
         Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
         lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
-        descends again from there; the bolt is then translated by the least-norm ``t`` that
-        closes every pivot's gap to first order (``n_j · t = -g_j / |∇g_j|``), until every
-        gap is within :data:`ROLL_TOL` and no point of a valley lies lower.  ``subset``:
-        the test points (:meth:`candidates`).  Returns the pose and the pivots (world).
+        descends again from there.  The bolt is then moved by the least-norm twist
+        ``ξ = (v, L ω)`` that closes every pivot's gap ``g_j`` to first order,
+        ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``: the unit
+        gradient of ``nut_gap`` at the pivot ``x_j`` and its norm; ``c`` the pivots' mean;
+        ``L`` the bolt's half-diagonal; :func:`_twisted`).  ``k_j`` is the secant factor of
+        the previous move (the slope the gap showed over the slope predicted: at an edge on
+        an edge the one-sided gradient is not the slope); a move that does not reduce the
+        largest ``|g_j|`` is halved and retried.  It stops when every ``|g_j| <= ROLL_TOL``
+        and no point of a valley lies lower.  ``subset``: the test points (:meth:`candidates`).
+
+        Returns ``(pose, pivots (world), ok)``; ``ok`` is ``False`` when the gaps could not
+        be closed within :data:`ROLL_ITER` moves whose lengths ``|ξ|`` sum to at most
+        ``ROLL_CAP · P`` (docs/design.md §33).
         """
         geo = self.geo
+        cap = ROLL_CAP * geo.pitch
+        L = math.hypot(geo.length, geo.size.d / 2)
         params = [self.bolt_params(pose, p)[0] for p in pivots]
-        for _ in range(8):
+        used = 0.0
+        factor = np.ones(len(pivots))
+        # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
+        last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        for _ in range(ROLL_ITER):
             found = [self.surface_min(pose, float(q[0]), float(q[1])) for q in params]
             x, g = self._gaps(pose, subset)
             deeper = False
@@ -711,17 +739,36 @@ class Searcher:
                         found[j], deeper = again, True
             params = [np.array(f[:2]) for f in found]
             gaps = np.array([f[2] for f in found])
-            if not deeper and np.all(np.abs(gaps) <= ROLL_TOL):
-                break
+            worst = float(np.max(np.abs(gaps)))
+            xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+            if not deeper and worst <= ROLL_TOL:
+                return pose, xs, True
+            if deeper:
+                factor = np.ones(len(pivots))
+            elif last is not None:
+                base, g0, xi, c0, pred = last
+                if worst >= float(np.max(np.abs(g0))):  # no better: halve the move, retry
+                    used -= 0.5 * float(np.linalg.norm(xi))
+                    last = (base, g0, xi / 2, c0, pred / 2)
+                    pose = _twisted(base, xi / 2, L, c0)
+                    continue
+                safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
+                ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
+                factor = factor * np.clip(ratio, 0.2, 5.0)
+            c = np.mean(xs, axis=0)
             rows = []
-            for q in params:
-                xq = pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+            for xq, k in zip(xs, factor, strict=True):
                 n, scale = _gradient(geo.nut_gap, xq)
-                rows.append(n * scale)
-            t = np.linalg.lstsq(np.array(rows), -gaps, rcond=None)[0]
-            pose = Pose(pose.R, pose.t + t)
-        points = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
-        return pose, points
+                rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
+            J = np.array(rows)
+            xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
+            used += float(np.linalg.norm(xi))
+            if used > cap:
+                return pose, xs, False
+            last = (pose, gaps, xi, c, J @ xi)
+            pose = _twisted(pose, xi, L, c)
+        xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+        return pose, xs, False
 
     def touching(
         self, pose: Pose, pivots: list[np.ndarray], subset: tuple[np.ndarray, np.ndarray] | None
@@ -785,7 +832,10 @@ class Searcher:
         point); ``limit``: the largest total angle [rad].
         """
         geo = self.geo
-        pose, pivots = self.roll(pose, pivots)
+        pose, pivots, ok = self.roll(pose, pivots)
+        if not ok:
+            why = "the pivots could not be brought into contact at the start of the rotation"
+            return Turn(0.0, pose, pivots, None, "failed", [pose], why)
         centre, axis = axis_of(pose, pivots)
         reach = float(np.max(np.linalg.norm(pose.apply(self.bolt.vertices) - centre, axis=1)))
         reach += geo.pitch
@@ -807,11 +857,22 @@ class Searcher:
                 recull(phi, at)
             return self.touching(at, piv, ref["sub"])
 
-        def advance(state: tuple, step: float) -> tuple:
+        def advance(state: tuple, step: float) -> tuple | None:
+            """The state turned by ``step`` and rolled, or ``None`` (the roll failed)."""
             at, piv, c0, a0 = state
-            moved, piv2 = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
+            moved, piv2, ok = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
+            if not ok:
+                return None
             c1, a1 = axis_of(moved, piv2)
             return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1)
+
+        def failed(state: tuple, phi: float, step: float) -> Turn:
+            why = (
+                f"the pivots could not be kept within {ROLL_TOL:.0e} m of contact by twist "
+                f"corrections of at most {ROLL_CAP:g} P per increment (after {phi:.4g} rad, "
+                f"increments down to {step:.1e} rad)"
+            )
+            return Turn(phi, state[0], state[1], None, "failed", poses, why)
 
         state = (pose, pivots, centre, axis)
         recull(0.0, pose)
@@ -819,31 +880,54 @@ class Searcher:
         poses = [pose]
         g, point = test(phi, pose, pivots)
         if point is not None:
-            return Turn(0.0, pose, pivots, point, "contact", poses)
+            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"])
+            if not ok:
+                at, piv = pose, [*pivots, point]
+            return Turn(0.0, at, piv[:-1], piv[-1], "contact", [at])
         while phi < limit - 1e-15:
             step = min(max(0.5 * g / reach, coarse), limit - phi)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
             ending = stop <= step
             step = min(step, stop)
             trial = advance(state, step)
+            while trial is None and step > ROLL_MIN_STEP:  # a smaller increment rolls less
+                step, ending = 0.5 * step, False
+                trial = advance(state, step)
+            if trial is None:
+                return failed(state, phi, step)
             g_t, point = test(phi + step, trial[0], trial[1])
             if point is not None:
                 lo, hi, hit = 0.0, step, (trial, point)
                 while hi - lo > ANGLE_TOL:
                     mid = 0.5 * (lo + hi)
                     t_mid = advance(state, mid)
+                    if t_mid is None:
+                        return failed(state, phi, mid)
                     _, p_m = test(phi + mid, t_mid[0], t_mid[1])
                     if p_m is not None:
                         hi, hit = mid, (t_mid, p_m)
                     else:
                         lo = mid
-                poses.append(hit[0][0])
-                return Turn(phi + hi, hit[0][0], hit[0][1], hit[1], "contact", poses)
+                # the vertex test sees the new valley late: close it with the pivots
+                # (if that fails the bisected pose stands; the depth check decides)
+                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"])
+                if not ok:
+                    at, piv = hit[0][0], [*hit[0][1], hit[1]]
+                poses.append(at)
+                return Turn(phi + hi, at, piv[:-1], piv[-1], "contact", poses)
             state, phi, g = trial, phi + step, g_t
             poses.append(state[0])
             if ending:
                 return Turn(phi, state[0], state[1], None, "stop", poses)
         return Turn(phi, state[0], state[1], None, "limit", poses)
+
+
+def _twisted(pose: Pose, xi: np.ndarray, length: float, centre: np.ndarray) -> Pose:
+    """The pose moved by the twist ``ξ = (v, L ω)`` about ``centre``: ``x -> Q(ω)(x - c) + c + v``."""
+    w = np.asarray(xi[3:]) / length
+    angle = float(np.linalg.norm(w))
+    moved = pose if angle == 0.0 else pose.rotated(centre, w / angle, angle)
+    return Pose(moved.R, moved.t + np.asarray(xi[:3]))
 
 
 def _deviation(mesh: ThreadMesh, gap, r_max: float) -> float:
