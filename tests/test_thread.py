@@ -783,7 +783,8 @@ def _two_point(rolling):
 def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monkeypatch):
     """A start whose contacts are deeper than ``DEPTH_TOL · P`` (here: a tolerance made
     tiny) or whose pivots cannot be kept in contact within the correction cap is
-    ``search_failed`` with its reason, in the result, the headline and the Solution."""
+    ``search_failed`` with its reason, in the result, the headline and the Solution.
+    """
     from forcedist.thread import analysis, search
     from forcedist.thread.answer import solution_of
 
@@ -808,7 +809,8 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
     """The offset start's chamfer contact splits and rolls round the countersink into the
     bore; with the twist correction every step stays closed (the translation-only
     correction reached 0.47 mm): a three-point state with every depth and every test
-    point's overlap within ``DEPTH_TOL · P``."""
+    point's overlap within ``DEPTH_TOL · P``.
+    """
     from forcedist.thread.search import DEPTH_TOL
 
     p = fd.load_problem(PROBLEMS / "thread_m8_offset.toml")

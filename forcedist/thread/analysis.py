@@ -409,9 +409,11 @@ def _checked_finish(
     F: np.ndarray,
     mu: float,
 ) -> StartAnalysis:
-    """:func:`_finish` after the hard check of the rolling search: every contact's depth of
-    intersection and the least exact gap of all test points within ``DEPTH_TOL · P``;
-    otherwise the start is refused (``search_failed``), not reported."""
+    """:func:`_finish` after the hard check of the rolling search.
+
+    Every contact's depth of intersection and the least exact gap of all test points must
+    lie within ``DEPTH_TOL · P``; otherwise the start is refused (``search_failed``).
+    """
     tol = DEPTH_TOL * searcher.geo.pitch
     worst = max((c.depth for c in contacts), default=0.0)
     least = searcher.min_gap(pose, [])[0]

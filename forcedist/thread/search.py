@@ -923,7 +923,7 @@ class Searcher:
 
 
 def _twisted(pose: Pose, xi: np.ndarray, length: float, centre: np.ndarray) -> Pose:
-    """The pose moved by the twist ``ξ = (v, L ω)`` about ``centre``: ``x -> Q(ω)(x - c) + c + v``."""
+    """The pose moved by the twist ``ξ = (v, L ω)`` about ``c``: ``x -> Q(ω)(x - c) + c + v``."""
     w = np.asarray(xi[3:]) / length
     angle = float(np.linalg.norm(w))
     moved = pose if angle == 0.0 else pose.rotated(centre, w / angle, angle)
