@@ -309,7 +309,7 @@ def _rolling_steps(
     geo = searcher.geo
     com_b = geo.mass_centre
     if stop == "one_point":  # the lowering's contact, closed like a pivot
-        at, piv, ok = searcher.roll(pose, [c1.point])
+        at, piv, ok = searcher.roll(pose, [c1.point], polish=True)
         if not ok:
             turn = Turn(0.0, at, piv, None, "failed", [], "the first contact could not be closed")
             return _failed(start, turn, history, path, "step 1")

@@ -68,6 +68,12 @@ SURFACE_XTOL = 1e-11
 """Smallest step [m] of the pivots' local minimum search (:meth:`Searcher.surface_min`)."""
 SURFACE_ITER = 400
 """Most moves of that search."""
+VALLEY_H0, VALLEY_H1 = 2e-5, 1e-10
+"""Largest and smallest step [m] of the kink-valley walk (:func:`_valley_step`)."""
+VALLEY_GOLDEN = 48
+"""Golden-section iterations across a valley step (``0.618^48 ≈ 1e-10`` of ``2h``)."""
+VALLEY_ITER = 60
+"""Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
 """Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
 PIVOTS = ("fixed", "roll")
@@ -616,17 +622,45 @@ class Searcher:
         xb = np.stack([r * np.cos(th), r * np.sin(th), zz], axis=-1)
         return geo.nut_gap(pose.apply(xb))
 
+    def nut_surface_gap(self, pose: Pose, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The exact separation function on the nut surface: ``bolt_gap`` of the nut point.
+
+        ``theta``, ``z`` [rad, m]: the nut's cylindrical parameters, ``z`` clipped to the
+        nut; the value [m] is the bolt's signed function at the nut surface point, seen from
+        the bolt placed by ``pose``.  Its local minima are the contacts of a nut edge (crest,
+        crease, rim) on a bolt face, which :meth:`surface_gap` sees only as a kink.
+        """
+        geo = self.geo
+        th = np.asarray(theta, dtype=float)
+        zz = np.clip(np.asarray(z, dtype=float), -geo.height, 0.0)
+        r = geo.nut_radius(th, zz)
+        x = np.stack([r * np.cos(th), r * np.sin(th), zz], axis=-1)
+        return geo.bolt_gap(pose.inverse(x))
+
     def surface_min(
-        self, pose: Pose, theta: float, z: float, h0: float | None = None
+        self,
+        pose: Pose,
+        theta: float,
+        z: float,
+        h0: float | None = None,
+        nut: bool = False,
+        polish: bool = False,
     ) -> tuple[float, float, float]:
         """Local minimum of :meth:`surface_gap` from ``(theta, z)``: ``(θ, z, gap)``.
 
         A vectorised multi-scale pattern search on the arc length ``r θ`` and ``z``, along
         the parameter axes, their diagonals, the helix and the normal to it (the directions
         of the solids' edges), at steps ``h0 · 2^-j`` down to :data:`SURFACE_XTOL`.
+        ``nut``: the same on the nut surface (:meth:`nut_surface_gap`, nut parameters).
+        ``polish``: then walk along a kink valley (an edge of one solid on a face of the
+        other, where a pattern search stalls): :func:`_valley_step` until it gains nothing.
         """
         geo = self.geo
-        r0 = max(float(geo.bolt_radius(np.asarray(theta), np.asarray(z))), 1e-4)
+        if nut:
+            fn, z_lo, z_hi, radius = self.nut_surface_gap, -geo.height, 0.0, geo.nut_radius
+        else:
+            fn, z_lo, z_hi, radius = self.surface_gap, 0.0, geo.length, geo.bolt_radius
+        r0 = max(float(radius(np.asarray(theta), np.asarray(z))), 1e-4)
         h0 = geo.pitch / 16 if h0 is None else h0
         slope = geo.hand * geo.lead / (2 * math.pi * r0)  # dz/ds along the helix
         dirs = np.array([[1, 0], [0, 1], [1, 1], [1, -1], [1, slope], [-slope, 1]], dtype=float)
@@ -635,16 +669,25 @@ class Searcher:
         n_scales = max(1, math.ceil(math.log2(h0 / SURFACE_XTOL)))
         steps = h0 * 0.5 ** np.arange(n_scales)
         ds = (dirs[:, None, :] * steps[None, :, None]).reshape(-1, 2)
-        th, zz = float(theta), min(max(float(z), 0.0), geo.length)
-        best = float(self.surface_gap(pose, np.asarray(th), np.asarray(zz)))
-        for _ in range(SURFACE_ITER):
-            ths = th + ds[:, 0] / r0
-            zs = np.clip(zz + ds[:, 1], 0.0, geo.length)
-            values = self.surface_gap(pose, ths, zs)
-            i = int(np.argmin(values))
-            if not values[i] < best:
+
+        def pattern(th: float, zz: float, best: float) -> tuple[float, float, float]:
+            for _ in range(SURFACE_ITER):
+                ths = th + ds[:, 0] / r0
+                zs = np.clip(zz + ds[:, 1], z_lo, z_hi)
+                values = fn(pose, ths, zs)
+                i = int(np.argmin(values))
+                if not values[i] < best:
+                    break
+                th, zz, best = float(ths[i]), float(zs[i]), float(values[i])
+            return th, zz, best
+
+        th, zz = float(theta), min(max(float(z), z_lo), z_hi)
+        th, zz, best = pattern(th, zz, float(fn(pose, np.asarray(th), np.asarray(zz))))
+        for _ in range(VALLEY_ITER if polish else 0):
+            step = _valley_step(lambda a, b: fn(pose, a, b), r0, th, zz, best, (z_lo, z_hi))
+            if step is None:
                 break
-            th, zz, best = float(ths[i]), float(zs[i]), float(values[i])
+            th, zz, best = pattern(*step)
         return th, zz, best
 
     def barrier(self, pose: Pose, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -694,20 +737,26 @@ class Searcher:
         pose: Pose,
         pivots: list[np.ndarray],
         subset: tuple[np.ndarray, np.ndarray] | None = None,
+        polish: bool = False,
     ) -> tuple[Pose, list[np.ndarray], bool]:
         """Re-find the pivots as the lowest points of their valleys and restore contact.
 
         Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
         lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
-        descends again from there.  The bolt is then moved by the least-norm twist
-        ``ξ = (v, L ω)`` that closes every pivot's gap ``g_j`` to first order,
+        descends again from there.  Its gap ``g_j`` is the smaller of that minimum and the
+        local minimum of :meth:`nut_surface_gap` near it (a nut edge on a bolt face is a
+        kink of the one and a minimum of the other).  The bolt is then moved by the
+        least-norm twist ``ξ = (v, L ω)`` that closes every ``g_j`` to first order,
         ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``: the unit
-        gradient of ``nut_gap`` at the pivot ``x_j`` and its norm; ``c`` the pivots' mean;
-        ``L`` the bolt's half-diagonal; :func:`_twisted`).  ``k_j`` is the secant factor of
-        the previous move (the slope the gap showed over the slope predicted: at an edge on
-        an edge the one-sided gradient is not the slope); a move that does not reduce the
-        largest ``|g_j|`` is halved and retried.  It stops when every ``|g_j| <= ROLL_TOL``
-        and no point of a valley lies lower.  ``subset``: the test points (:meth:`candidates`).
+        gradient, into the bolt, of the side's gap function at the pivot ``x_j`` and its
+        norm; ``c`` the pivots' mean; ``L`` the bolt's half-diagonal; :func:`_twisted`).
+        ``k_j`` is the secant factor of the previous move (the slope the gap showed over the
+        slope predicted: at an edge on an edge the one-sided gradient is not the slope); a
+        move that does not reduce the largest ``|g_j|`` is halved and retried.  It stops
+        when every ``|g_j| <= ROLL_TOL`` and no point of a valley lies lower.  ``subset``:
+        the test points (:meth:`candidates`).  ``polish`` (a state's final pose): once
+        closed, the minima are re-found with the kink-valley walk (:meth:`surface_min`) and
+        the gaps closed again with them.
 
         Returns ``(pose, pivots (world), ok)``; ``ok`` is ``False`` when the gaps could not
         be closed within :data:`ROLL_ITER` moves whose lengths ``|ξ|`` sum to at most
@@ -717,12 +766,16 @@ class Searcher:
         cap = ROLL_CAP * geo.pitch
         L = math.hypot(geo.length, geo.size.d / 2)
         params = [self.bolt_params(pose, p)[0] for p in pivots]
+        nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in pivots]
         used = 0.0
         factor = np.ones(len(pivots))
+        side = np.zeros(len(pivots), dtype=bool)  # True: the nut-side minimum is the gap
+        h_nut = geo.pitch / 64
+        fine = False  # the minima found with the kink-valley walk
         # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
         last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         for _ in range(ROLL_ITER):
-            found = [self.surface_min(pose, float(q[0]), float(q[1])) for q in params]
+            found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=fine) for q in params]
             x, g = self._gaps(pose, subset)
             deeper = False
             for j, f in enumerate(found):
@@ -738,11 +791,24 @@ class Searcher:
                     if again[2] < f[2] - ROLL_TOL:
                         found[j], deeper = again, True
             params = [np.array(f[:2]) for f in found]
-            gaps = np.array([f[2] for f in found])
-            worst = float(np.max(np.abs(gaps)))
             xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+            if deeper:  # the pivots moved to new valley bottoms: restart the nut side there
+                nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in xs]
+            nfound = [
+                self.surface_min(pose, float(q[0]), float(q[1]), h_nut, nut=True, polish=fine)
+                for q in nparams
+            ]
+            nparams = [np.array(f[:2]) for f in nfound]
+            gb = np.array([f[2] for f in found])
+            gn = np.array([f[2] for f in nfound])
+            now = gn < gb
+            gaps = np.minimum(gb, gn)
+            worst = float(np.max(np.abs(gaps)))
             if not deeper and worst <= ROLL_TOL:
-                return pose, xs, True
+                if fine or not polish:
+                    return pose, xs, True
+                fine, last = True, None  # closed: look again with the valley walk
+                continue
             if deeper:
                 factor = np.ones(len(pivots))
             elif last is not None:
@@ -754,11 +820,18 @@ class Searcher:
                     continue
                 safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
                 ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
-                factor = factor * np.clip(ratio, 0.2, 5.0)
+                factor = np.where(now == side, factor * np.clip(ratio, 0.2, 5.0), 1.0)
+            side = now
             c = np.mean(xs, axis=0)
             rows = []
-            for xq, k in zip(xs, factor, strict=True):
-                n, scale = _gradient(geo.nut_gap, xq)
+            for j, k in enumerate(factor):
+                if side[j]:  # the nut point y: the bolt's gradient there, into the bolt
+                    y = geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
+                    m, scale = _gradient(geo.bolt_gap, pose.inverse(y))
+                    n, xq = -(pose.R @ m), y
+                else:
+                    n, scale = _gradient(geo.nut_gap, xs[j])
+                    xq = xs[j]
                 rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
             J = np.array(rows)
             xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
@@ -874,13 +947,18 @@ class Searcher:
             )
             return Turn(phi, state[0], state[1], None, "failed", poses, why)
 
+        def settle(state: tuple) -> tuple[Pose, list[np.ndarray]]:
+            """The end pose with its pivots closed on the valley walk (or as it was)."""
+            at, piv, ok = self.roll(state[0], state[1], ref["sub"], polish=True)
+            return (at, piv) if ok else (state[0], state[1])
+
         state = (pose, pivots, centre, axis)
         recull(0.0, pose)
         phi = 0.0
         poses = [pose]
         g, point = test(phi, pose, pivots)
         if point is not None:
-            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"])
+            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"], polish=True)
             if not ok:
                 at, piv = pose, [*pivots, point]
             return Turn(0.0, at, piv[:-1], piv[-1], "contact", [at])
@@ -910,7 +988,7 @@ class Searcher:
                         lo = mid
                 # the vertex test sees the new valley late: close it with the pivots
                 # (if that fails the bisected pose stands; the depth check decides)
-                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"])
+                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"], polish=True)
                 if not ok:
                     at, piv = hit[0][0], [*hit[0][1], hit[1]]
                 poses.append(at)
@@ -918,8 +996,54 @@ class Searcher:
             state, phi, g = trial, phi + step, g_t
             poses.append(state[0])
             if ending:
-                return Turn(phi, state[0], state[1], None, "stop", poses)
-        return Turn(phi, state[0], state[1], None, "limit", poses)
+                return Turn(phi, *settle(state), None, "stop", poses)
+        return Turn(phi, *settle(state), None, "limit", poses)
+
+
+def _valley_step(
+    fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    r0: float,
+    theta: float,
+    z: float,
+    best: float,
+    z_range: tuple[float, float],
+) -> tuple[float, float, float] | None:
+    """One step along a kink valley of ``fn(θ, z)`` from ``(theta, z)``, or ``None``.
+
+    On a kink (the V of an edge against a face) the valley may run between every pattern
+    direction, so a pattern search stalls above its bottom.  Here each step ``h u_k``
+    (twelve directions ``u_k`` in the ``(r θ, z)`` plane, ``h`` from ``P/64``-like
+    ``VALLEY_H0`` down to ``VALLEY_H1``) is followed by a golden-section minimum across it,
+    over ``±h`` along ``u_k⊥``: the V's bottom whatever the valley's direction within 45°.
+    Returns the best such point ``(θ, z, value)`` if it lies below ``best``.
+    """
+    ang = np.arange(12) * (math.pi / 6)
+    n_h = max(1, math.ceil(math.log2(VALLEY_H0 / VALLEY_H1)))
+    h = VALLEY_H0 * 0.5 ** np.arange(n_h)
+    u = np.column_stack([np.cos(ang), np.sin(ang)])
+    base = (u[:, None, :] * h[None, :, None]).reshape(-1, 2)
+    perp = np.repeat(np.column_stack([-u[:, 1], u[:, 0]]), n_h, axis=0)
+    half = np.tile(h, len(ang))
+    gr = (math.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = -half.copy(), half.copy()
+
+    def at(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = r0 * theta + base[:, 0] + w * perp[:, 0]
+        zz = np.clip(z + base[:, 1] + w * perp[:, 1], *z_range)
+        return s / r0, zz
+
+    for _ in range(VALLEY_GOLDEN):
+        c = hi - gr * (hi - lo)
+        d = lo + gr * (hi - lo)
+        left = fn(*at(c)) < fn(*at(d))
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+    ths, zs = at(0.5 * (lo + hi))
+    values = fn(ths, zs)
+    i = int(np.argmin(values))
+    if not values[i] < best:
+        return None
+    return float(ths[i]), float(zs[i]), float(values[i])
 
 
 def _twisted(pose: Pose, xi: np.ndarray, length: float, centre: np.ndarray) -> Pose:
