@@ -12,11 +12,11 @@
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-A new contact is sought farther than ``EXCLUDE · P`` from fixed pivots by the mesh
-vertices against the other exact solid (:meth:`Searcher.min_gap`), bisected in the angle;
-``driver="mesh"``: coal first advances the rotation (:meth:`Searcher.mesh_rotation`);
-``pivot="roll"``: the pivots roll and a new contact is a distinct local minimum of the exact
-gap (:meth:`Searcher.roll_until_contact`).  Contacts are refined exactly (:func:`refine`).
+By default (``pivot="roll"``) the pivots roll and a new contact is a distinct local
+minimum of the exact gap (:meth:`Searcher.roll_until_contact`); the legacy
+``pivot="fixed"`` seeks it farther than ``EXCLUDE · P`` from fixed pivots
+(:meth:`Searcher.min_gap`), with ``driver="mesh"`` advanced by coal first
+(:meth:`Searcher.mesh_rotation`).  Contacts are refined exactly (:func:`refine`).
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ vertex test against the exact solids alone."""
 TOUCH = 1e-8
 """Mesh distance [m] at which the lowering stops (contact)."""
 EXCLUDE = 1.5
-"""A new contact lies farther than ``EXCLUDE · P`` from the existing ones (a rolling line
-contact of the chamfer on the countersink is one contact, not several)."""
+"""Legacy rule (``pivot="fixed"`` only): a new contact lies farther than ``EXCLUDE · P``
+from the existing ones."""
 DISTINCT = 1e-7
 """``δ`` [m] of the rolling search: two local minima of the exact gap are distinct contacts
 when the gap rises by at least this between them (:meth:`Searcher.barrier`); ten times
@@ -59,7 +59,7 @@ ROLL_CAP = 1.0 / 40.0
 """Most total twist correction [pitches] of one rolled increment (:meth:`Searcher.roll`)."""
 ROLL_ITER = 40
 """Most correction moves of one rolled increment."""
-DEPTH_TOL = 5e-6
+DEPTH_TOL = 1e-6
 """Largest depth of intersection [pitches] a rolling search's contacts may show; a deeper
 one is refused (state ``search_failed``), never reported (docs/design.md §33)."""
 ROLL_MIN_STEP = 1e-6
@@ -76,9 +76,9 @@ VALLEY_ITER = 60
 """Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
 """Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
-PIVOTS = ("fixed", "roll")
-"""How the rotations treat their pivots: fixed (new contacts beyond ``EXCLUDE · P``) or
-rolling (new contacts are distinct local minima of the exact gap; experimental)."""
+PIVOTS = ("roll", "fixed")
+"""How the rotations treat their pivots: rolling (the default: new contacts are distinct
+local minima of the exact gap) or fixed (legacy: new contacts beyond ``EXCLUDE · P``)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 NEAR = 3.0
@@ -265,14 +265,17 @@ class Searcher:
     deflection_deg
         Angular deflection of both meshes [deg].
     driver
-        ``"mesh"``: coal's mesh distance drives the rotations of steps 2 and 3 until the
-        meshes are within :attr:`chord` of a new contact, and the exact solids finish;
-        ``"exact"``: the vertex test against the exact solids drives them throughout.
+        With ``pivot="fixed"``: ``"mesh"``: coal's mesh distance drives the rotations of
+        steps 2 and 3 until the meshes are within :attr:`chord` of a new contact, and the
+        exact solids finish; ``"exact"``: the vertex test against the exact solids drives
+        them throughout.  With ``pivot="roll"`` the rotations are always driven by the
+        exact vertex test (:meth:`roll_until_contact`; coal drives only the lowering), so
+        ``driver`` has no effect there (docs/design.md §33).
     pivot
-        ``"fixed"``: the rotations turn about fixed pivots and a new contact lies beyond
-        ``EXCLUDE · P``; ``"roll"`` (experimental, exact driver only): the pivots roll
-        (:meth:`roll_until_contact`) and a new contact is a distinct local minimum of the
-        exact gap (docs/design.md §33).
+        ``"roll"`` (default): the pivots roll (:meth:`roll_until_contact`) and a new contact
+        is a distinct local minimum of the exact gap (docs/design.md §33); ``"fixed"``
+        (legacy): the rotations turn about fixed pivots and a new contact lies beyond
+        ``EXCLUDE · P``.
     """
 
     def __init__(
@@ -280,7 +283,7 @@ class Searcher:
         geo: ThreadGeometry,
         deflection_deg: float = DEFLECTION_DEG,
         driver: str = "exact",
-        pivot: str = "fixed",
+        pivot: str = "roll",
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))
@@ -303,6 +306,7 @@ class Searcher:
         self._nut_inner = np.vstack([inner, sink])
         self._bolt_points = np.vstack([self.bolt.vertices, cham])
         self.driver = driver
+        self._gaps_memo: tuple | None = None
         meshed = replace(geo, length=mesh_length(geo))
         self.chord = _deviation(self.bolt, meshed.bolt_gap, math.inf) + _deviation(
             self.nut, geo.nut_gap, nut_outer_radius(geo) - 1e-6
@@ -496,6 +500,9 @@ class Searcher:
         avoid: list[np.ndarray],
     ) -> tuple[float | None, float | None]:
         """The mesh-driven part of a rotation: ``(clear, touch)`` angles [rad].
+
+        Used by the legacy ``pivot="fixed"`` search only (its culling is the ``EXCLUDE · P``
+        rule); the default rolling search does not call it.
 
         Far from the pivots (bolt triangles beyond ``NEAR · P``, a sub-model built for the
         rotation) coal's distance ``d`` to the nut mesh certifies a window of
@@ -774,22 +781,25 @@ class Searcher:
         fine = False  # the minima found with the kink-valley walk
         # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
         last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        for _ in range(ROLL_ITER):
+        for it in range(ROLL_ITER):
             found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=fine) for q in params]
-            x, g = self._gaps(pose, subset)
             deeper = False
-            for j, f in enumerate(found):
-                pivot = pose.apply(geo.bolt_point(f[0], f[1]))
-                low = np.flatnonzero(g < f[2] - ROLL_TOL)
-                low = low[np.argsort(g[low])][:256]
-                if not len(low):
-                    continue
-                inside = ~self.outside_basins(pose, x[low], [pivot])
-                if inside.any():
-                    q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
-                    again = self.surface_min(pose, float(q[0]), float(q[1]))
-                    if again[2] < f[2] - ROLL_TOL:
-                        found[j], deeper = again, True
+            # the valleys' test points: at the first move and once closed (in between the
+            # moves are corrections of at most ROLL_CAP P and the pivots stay in them)
+            if it == 0 or max(abs(f[2]) for f in found) <= ROLL_TOL:
+                x, g = self._gaps(pose, subset)
+                for j, f in enumerate(found):
+                    pivot = pose.apply(geo.bolt_point(f[0], f[1]))
+                    low = np.flatnonzero(g < f[2] - ROLL_TOL)
+                    low = low[np.argsort(g[low])][:256]
+                    if not len(low):
+                        continue
+                    inside = ~self.outside_basins(pose, x[low], [pivot])
+                    if inside.any():
+                        q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
+                        again = self.surface_min(pose, float(q[0]), float(q[1]))
+                        if again[2] < f[2] - ROLL_TOL:
+                            found[j], deeper = again, True
             params = [np.array(f[:2]) for f in found]
             xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
             if deeper:  # the pivots moved to new valley bottoms: restart the nut side there
@@ -877,7 +887,20 @@ class Searcher:
     def _gaps(
         self, pose: Pose, subset: tuple[np.ndarray, np.ndarray] | None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """World positions ``(k, 3)`` and exact gaps ``(k,)`` of the (subset of) test points."""
+        """World positions ``(k, 3)`` and exact gaps ``(k,)`` of the (subset of) test points.
+
+        The last call's answer is kept: a roll's closed pose is tested next at once.
+        """
+        memo = self._gaps_memo
+        if memo is not None and memo[0] is pose and memo[1] is subset:
+            return memo[2]
+        out = self._gaps_at(pose, subset)
+        self._gaps_memo = (pose, subset, out)
+        return out
+
+    def _gaps_at(
+        self, pose: Pose, subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
         bp, npts = self._bolt_points, self._nut_inner
         if subset is not None:
             bp, npts = bp[subset[0]], npts[subset[1]]
