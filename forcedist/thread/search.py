@@ -12,11 +12,11 @@
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-By default (``pivot="roll"``) the pivots roll and a new contact is a distinct local
-minimum of the exact gap (:meth:`Searcher.roll_until_contact`); the legacy
-``pivot="fixed"`` seeks it farther than ``EXCLUDE · P`` from fixed pivots
-(:meth:`Searcher.min_gap`), with ``driver="mesh"`` advanced by coal first
-(:meth:`Searcher.mesh_rotation`).  Contacts are refined exactly (:func:`refine`).
+By default (``pivot="fixed"``) a new contact is sought farther than ``EXCLUDE · P`` from
+fixed pivots (:meth:`Searcher.min_gap`), with ``driver="mesh"`` advanced by coal first
+(:meth:`Searcher.mesh_rotation`); with ``pivot="roll"`` the pivots roll and a new contact
+is a distinct local minimum of the exact gap (:meth:`Searcher.roll_until_contact`).
+Contacts are refined exactly (:func:`refine`).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ vertex test against the exact solids alone."""
 TOUCH = 1e-8
 """Mesh distance [m] at which the lowering stops (contact)."""
 EXCLUDE = 1.5
-"""Legacy rule (``pivot="fixed"`` only): a new contact lies farther than ``EXCLUDE · P``
+"""The ``pivot="fixed"`` rule: a new contact lies farther than ``EXCLUDE · P``
 from the existing ones."""
 DISTINCT = 1e-7
 """``δ`` [m] of the rolling search: two local minima of the exact gap are distinct contacts
@@ -76,9 +76,10 @@ VALLEY_ITER = 60
 """Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
 """Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
-PIVOTS = ("roll", "fixed")
-"""How the rotations treat their pivots: rolling (the default: new contacts are distinct
-local minima of the exact gap) or fixed (legacy: new contacts beyond ``EXCLUDE · P``)."""
+PIVOTS = ("fixed", "roll")
+"""How the rotations treat their pivots: fixed (the default: new contacts beyond
+``EXCLUDE · P``) or rolling (opt-in: new contacts are distinct local minima of the exact
+gap)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 NEAR = 3.0
@@ -272,10 +273,10 @@ class Searcher:
         exact vertex test (:meth:`roll_until_contact`; coal drives only the lowering), so
         ``driver`` has no effect there (docs/design.md §33).
     pivot
-        ``"roll"`` (default): the pivots roll (:meth:`roll_until_contact`) and a new contact
-        is a distinct local minimum of the exact gap (docs/design.md §33); ``"fixed"``
-        (legacy): the rotations turn about fixed pivots and a new contact lies beyond
-        ``EXCLUDE · P``.
+        ``"fixed"`` (default): the rotations turn about fixed pivots and a new contact lies
+        beyond ``EXCLUDE · P``; ``"roll"`` (opt-in): the pivots roll
+        (:meth:`roll_until_contact`) and a new contact is a distinct local minimum of the
+        exact gap (docs/design.md §33).
     """
 
     def __init__(
@@ -283,7 +284,7 @@ class Searcher:
         geo: ThreadGeometry,
         deflection_deg: float = DEFLECTION_DEG,
         driver: str = "exact",
-        pivot: str = "roll",
+        pivot: str = "fixed",
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))
@@ -501,8 +502,8 @@ class Searcher:
     ) -> tuple[float | None, float | None]:
         """The mesh-driven part of a rotation: ``(clear, touch)`` angles [rad].
 
-        Used by the legacy ``pivot="fixed"`` search only (its culling is the ``EXCLUDE · P``
-        rule); the default rolling search does not call it.
+        Used by the ``pivot="fixed"`` search only (its culling is the ``EXCLUDE · P`` rule);
+        the rolling search does not call it.
 
         Far from the pivots (bolt triangles beyond ``NEAR · P``, a sub-model built for the
         rotation) coal's distance ``d`` to the nut mesh certifies a window of
@@ -750,13 +751,11 @@ class Searcher:
 
         Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
         lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
-        descends again from there.  Its gap ``g_j`` is the smaller of that minimum and the
-        local minimum of :meth:`nut_surface_gap` near it (a nut edge on a bolt face is a
-        kink of the one and a minimum of the other).  The bolt is then moved by the
-        least-norm twist ``ξ = (v, L ω)`` that closes every ``g_j`` to first order,
+        descends again from there.  The bolt is then moved by the least-norm twist
+        ``ξ = (v, L ω)`` that closes every pivot's gap ``g_j`` to first order,
         ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``: the unit
-        gradient, into the bolt, of the side's gap function at the pivot ``x_j`` and its
-        norm; ``c`` the pivots' mean; ``L`` the bolt's half-diagonal; :func:`_twisted`).
+        gradient of ``nut_gap`` at the pivot ``x_j`` and its norm; ``c`` the pivots' mean;
+        ``L`` the bolt's half-diagonal; :func:`_twisted`).
         ``k_j`` is the secant factor of the previous move (the slope the gap showed over the
         slope predicted: at an edge on an edge the one-sided gradient is not the slope); a
         move that does not reduce the largest ``|g_j|`` is halved and retried.  It stops
@@ -773,11 +772,8 @@ class Searcher:
         cap = ROLL_CAP * geo.pitch
         L = math.hypot(geo.length, geo.size.d / 2)
         params = [self.bolt_params(pose, p)[0] for p in pivots]
-        nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in pivots]
         used = 0.0
         factor = np.ones(len(pivots))
-        side = np.zeros(len(pivots), dtype=bool)  # True: the nut-side minimum is the gap
-        h_nut = geo.pitch / 64
         fine = False  # the minima found with the kink-valley walk
         # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
         last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -802,17 +798,7 @@ class Searcher:
                             found[j], deeper = again, True
             params = [np.array(f[:2]) for f in found]
             xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
-            if deeper:  # the pivots moved to new valley bottoms: restart the nut side there
-                nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in xs]
-            nfound = [
-                self.surface_min(pose, float(q[0]), float(q[1]), h_nut, nut=True, polish=fine)
-                for q in nparams
-            ]
-            nparams = [np.array(f[:2]) for f in nfound]
-            gb = np.array([f[2] for f in found])
-            gn = np.array([f[2] for f in nfound])
-            now = gn < gb
-            gaps = np.minimum(gb, gn)
+            gaps = np.array([f[2] for f in found])
             worst = float(np.max(np.abs(gaps)))
             if not deeper and worst <= ROLL_TOL:
                 if fine or not polish:
@@ -830,18 +816,11 @@ class Searcher:
                     continue
                 safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
                 ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
-                factor = np.where(now == side, factor * np.clip(ratio, 0.2, 5.0), 1.0)
-            side = now
+                factor = factor * np.clip(ratio, 0.2, 5.0)
             c = np.mean(xs, axis=0)
             rows = []
-            for j, k in enumerate(factor):
-                if side[j]:  # the nut point y: the bolt's gradient there, into the bolt
-                    y = geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
-                    m, scale = _gradient(geo.bolt_gap, pose.inverse(y))
-                    n, xq = -(pose.R @ m), y
-                else:
-                    n, scale = _gradient(geo.nut_gap, xs[j])
-                    xq = xs[j]
+            for xq, k in zip(xs, factor, strict=True):
+                n, scale = _gradient(geo.nut_gap, xq)
                 rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
             J = np.array(rows)
             xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
