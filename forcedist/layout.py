@@ -212,18 +212,32 @@ class Layout:
         self.force_matrix = sp.csr_matrix(
             (frames.ravel(), (rows.ravel(), ccols.ravel())), shape=(3 * n, self.nx)
         )
-        rM = _cross_frames(pos - centres[ac], frames)
-        mr, mc, mv = [rows.ravel()], [ccols.ravel()], [rM.ravel()]
+        self._centres, self._rows, self._ccols = centres, rows, ccols
+        self._dense: dict[str, np.ndarray] = {}
+
+    @functools.cached_property
+    def moment_matrix(self) -> sp.csr_matrix:
+        """Sparse ``(3n, nx)``: each contact's moment about its own position [N·m] (lazy)."""
+        ac = np.asarray(self.atom_contact, dtype=int)
+        frames, soft, off = self._frames, self._soft, self.offsets
+        rM = _cross_frames(self._positions - self._centres[ac], frames)
+        mr, mc, mv = [self._rows.ravel()], [self._ccols.ravel()], [rM.ravel()]
         if soft.any():
             k = np.flatnonzero(soft)
             mr.append((3 * ac[k][:, None] + np.arange(3)[None, :]).ravel())
             mc.append(np.repeat(off[k] + 3, 3))
             mv.append(frames[k, :, 2].ravel())
-        self.moment_matrix = sp.csr_matrix(
-            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))), shape=(3 * n, self.nx)
+        return sp.csr_matrix(
+            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))),
+            shape=(3 * self.n, self.nx),
         )
-        self.normal_matrix = sp.csr_matrix((np.ones(na), (ac, off + 2)), shape=(n, self.nx))
-        self._dense: dict[str, np.ndarray] = {}
+
+    @functools.cached_property
+    def normal_matrix(self) -> sp.csr_matrix:
+        """Sparse ``(n, nx)``: each contact's total normal force ``fn`` [N] (lazy)."""
+        ac = np.asarray(self.atom_contact, dtype=int)
+        na = len(self.atoms)
+        return sp.csr_matrix((np.ones(na), (ac, self.offsets + 2)), shape=(self.n, self.nx))
 
     @property
     def force_map(self) -> np.ndarray:
@@ -297,29 +311,49 @@ class Layout:
         order of one :func:`~forcedist.cones.add_cone` per atom).
         """
         spec = cone or self.cone
-        parts: dict[str, tuple[list, list, list, list[int]]] = {}
-        start = {"zero": 0, "nonneg": 0, "soc": 0}
-        for k, a in enumerate(self.atoms):
-            mu_k = a.mu if mu is None else float(mu[self.atom_contact[k]])
-            o = int(self.offsets[k])
-            for kind, (rr, cc, vv), height in _cone_triplets(mu_k, a.torsion, spec):
-                R, C, V, dims = parts.setdefault(kind, ([], [], [], []))
-                R.append(rr + start[kind])
-                C.append(cc + o)
-                V.append(vv)
-                dims.append(height)
-                start[kind] += height
+        na = len(self.atoms)
+        if mu is None:
+            mus = [a.mu for a in self.atoms]
+        else:
+            mu_c = np.asarray(mu, dtype=float)
+            mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
+        keys = [(m, a.torsion) for m, a in zip(mus, self.atoms, strict=True)]
+        # atoms grouped by their (mu, torsion): one cached triplet pattern per group
+        groups: dict[tuple, list[int]] = {}
+        for k, key in enumerate(keys):
+            groups.setdefault(key, []).append(k)
+        height = {kind: np.zeros(na, dtype=int) for kind in ("zero", "nonneg", "soc")}
+        patterns = {}
+        for key, members in groups.items():
+            pattern = _cone_triplets(float(key[0]), key[1], spec)
+            patterns[key] = pattern
+            idx = np.asarray(members, dtype=int)
+            for kind, _, h in pattern:
+                height[kind][idx] += h
+        start = {kind: np.cumsum(h) - h for kind, h in height.items()}
+        parts: dict[str, tuple[list, list, list]] = {}
+        for key, members in groups.items():
+            idx = np.asarray(members, dtype=int)
+            base = {kind: start[kind][idx].copy() for kind in start}
+            off = self.offsets[idx]
+            for kind, (rr, cc, vv), h in patterns[key]:
+                R, C, V = parts.setdefault(kind, ([], [], []))
+                R.append((base[kind][:, None] + rr[None, :]).ravel())
+                C.append((off[:, None] + cc[None, :]).ravel())
+                V.append(np.broadcast_to(vv, (idx.size, vv.size)).ravel())
+                base[kind] += h  # a second block of the same kind follows the first
         for kind in ("zero", "nonneg", "soc"):
             if kind not in parts:
                 continue
-            R, C, V, dims = parts[kind]
-            merged = dims if kind == "soc" else [sum(dims)]
+            R, C, V = parts[kind]
+            total = int(height[kind].sum())
+            merged = _soc_dims(patterns, keys) if kind == "soc" else [total]
             builder.add_in_cone_triplets(
                 kind,
                 np.concatenate(R),
                 np.concatenate(C),
                 np.concatenate(V),
-                np.zeros(start[kind]),
+                np.zeros(total),
                 merged,
             )
 
@@ -404,6 +438,14 @@ class Layout:
         return x
 
 
+def _soc_dims(patterns: dict, keys: list) -> list[int]:
+    """The second-order cone dimensions in atom order (each atom's blocks in its order)."""
+    per_key = {
+        key: [h for kind, _, h in pattern if kind == "soc"] for key, pattern in patterns.items()
+    }
+    return [h for key in keys for h in per_key[key]]
+
+
 def _add_in_cone(builder: ProgramBuilder, kind: str, D: Any, d: np.ndarray) -> None:
     """``D x + d ∈ K`` with ``D`` a sparse map on the first columns (``x``) of ``builder``."""
     coo = sp.coo_matrix(D)
@@ -411,10 +453,13 @@ def _add_in_cone(builder: ProgramBuilder, kind: str, D: Any, d: np.ndarray) -> N
 
 
 def _cross_frames(r: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """``[r_k]x R_k`` for every atom, shape ``(na, 3, 3)``."""
+    """``[r_k]x R_k`` for every atom, shape ``(na, 3, 3)`` (``r`` (na, 3))."""
     out = np.empty_like(frames)
-    for j in range(3):
-        out[:, :, j] = np.cross(r, frames[:, :, j])
+    r0, r1, r2 = r[:, 0:1], r[:, 1:2], r[:, 2:3]  # (na, 1): broadcast over the 3 columns
+    f0, f1, f2 = frames[:, 0, :], frames[:, 1, :], frames[:, 2, :]
+    out[:, 0, :] = r1 * f2 - r2 * f1
+    out[:, 1, :] = r2 * f0 - r0 * f2
+    out[:, 2, :] = r0 * f1 - r1 * f0
     return out
 
 
