@@ -931,3 +931,85 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
     assert a.state == "stable_three_point", a.failure
     assert all(abs(c.depth) <= tol for c in a.contacts)
     assert rolling.min_gap(a.pose, [])[0] >= -tol
+
+
+def _distinct_or_refused(searcher, a) -> None:
+    """A rolling search's answer: refused with its reason, or distinct shallow contacts."""
+    from forcedist.thread.search import DEPTH_TOL
+
+    if a.state == "search_failed":
+        assert a.failure and a.force is None
+        return
+    tol = DEPTH_TOL * searcher.geo.pitch
+    points = [c.point for c in a.contacts]
+    assert len(searcher.merged(a.pose, points)) == len(points), a.start
+    assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
+    for i, p in enumerate(points):
+        for q in points[i + 1 :]:
+            assert np.linalg.norm(p - q) > 1e-6
+
+
+def test_merged_pivots_are_one_contact(rh):
+    """``Searcher.merged``: points in one valley (coincident, or a radian apart along the
+    coaxial flanks' line contact) are one contact; the same flank one turn up is another.
+    """
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(0.3 * GEO.pitch, 2 * GEO.lead, 4001)
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a = pose.apply(GEO.bolt_point(0.0, z0))
+    along = pose.apply(GEO.bolt_point(1.0, z0 + GEO.hand * GEO.lead / (2 * math.pi)))
+    up = pose.apply(GEO.bolt_point(0.0, z0 + GEO.pitch))
+    assert len(rh.merged(pose, [a, a + 1e-10])) == 1
+    assert len(rh.merged(pose, [a, along])) == 1
+    kept = rh.merged(pose, [a, up, along])
+    assert len(kept) == 2 and kept[0] is a and kept[1] is up
+
+
+def test_rolling_search_merges_pivots_on_a_deep_start(rolling):
+    """``_deep_start(rng(6))``: in step 3 the two rolled pivots fall into one valley (before
+    the merge rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was
+    reported three-point on two identical contacts).  Now the merged pivot is one contact,
+    step 2 runs again about it, and the state found has distinct contacts within
+    ``DEPTH_TOL · P``.
+    """
+    a = analyse_start(rolling, _deep_start(np.random.default_rng(6), GEO), MU, MASS, PUSH)
+    assert a.merges >= 1
+    states = [h.state for h in a.history]
+    assert "one_point" in states[states.index("unstable_two_point") :]  # back to step 2
+    assert a.state == "stable_three_point", a.failure
+    _distinct_or_refused(rolling, a)
+
+
+def test_contacts_in_one_valley_are_refused(rolling):
+    """The final check: a state listing one contact twice is ``search_failed``, never a
+    three-point state on two identical contacts.
+    """
+    from forcedist.thread import analysis
+
+    p = _two_point(rolling)
+    ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    c1, c2 = ok.contacts
+    F = load_of(p.mass, p.push)
+    bad = analysis._checked_finish(
+        rolling, p.start, "stable_three_point", [c1, c1, c2], ok.pose, [], [], F, p.mu
+    )
+    assert bad.state == "search_failed" and "distinct" in bad.failure
+
+
+@pytest.mark.slow
+def test_rolling_search_on_seeded_deep_starts(rolling):
+    """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
+    distinct contacts within ``DEPTH_TOL · P`` or is refused; several really merge pivots.
+    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), seed 10 refused (a
+    contact 5.1 nm deep), the rest stable three-point.
+    """
+    merged = 0
+    for seed in range(16):
+        try:
+            st = _deep_start(np.random.default_rng(seed), GEO)
+            a = analyse_start(rolling, st, MU, MASS, PUSH)
+        except InputError:  # the tilted bolt overlaps the nut at its starting depth
+            continue
+        merged += a.merges > 0
+        _distinct_or_refused(rolling, a)
+    assert merged >= 2

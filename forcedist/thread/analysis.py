@@ -32,6 +32,7 @@ from .geometry import HELICAL, ThreadGeometry
 from .search import (
     DEPTH_TOL,
     LINE_TOL,
+    MAX_MERGES,
     PHI_MAX,
     Pose,
     Searcher,
@@ -153,6 +154,8 @@ class StartAnalysis:
     failure
         ``search_failed``: why the search could not keep its pivots in contact (the
         ``contacts`` and ``pose`` are the last ones it trusted, not a state); else ``""``.
+    merges
+        How often the rolling search merged pivots that rolled into one valley.
     """
 
     start: Start
@@ -168,6 +171,7 @@ class StartAnalysis:
     note: str = ""
     helical: bool = field(default=False)
     failure: str = ""
+    merges: int = 0
 
     @property
     def margin(self) -> float | None:
@@ -305,7 +309,31 @@ def _rolling_steps(
     path_points: int,
     stop: str,
 ) -> StartAnalysis:
-    """Steps 2 and 3 with rolling pivots (``Searcher(pivot="roll")``, docs/design.md §33)."""
+    """Steps 2 and 3 with rolling pivots (``Searcher(pivot="roll")``, docs/design.md §33).
+
+    Pivots that roll into one valley (a ``"merged"`` turn) are one contact: the search goes
+    on about the distinct ones left (step 2 again for one), at most ``MAX_MERGES`` times.
+    """
+    count = [0]
+    res = _rolling_search(searcher, start, c1, pose, history, path, F, mu, path_points, stop, count)
+    res.merges = count[0]
+    return res
+
+
+def _rolling_search(
+    searcher: Searcher,
+    start: Start,
+    c1: ThreadContact,
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+    path_points: int,
+    stop: str,
+    count: list[int],
+) -> StartAnalysis:
+    """:func:`_rolling_steps`, counting the merges in ``count[0]``."""
     geo = searcher.geo
     com_b = geo.mass_centre
     if stop == "one_point":  # the lowering's contact, closed like a pivot
@@ -321,52 +349,75 @@ def _rolling_steps(
         tau = np.cross(at.apply(com_b) - piv[0], F)
         return piv[0], tau / max(float(np.linalg.norm(tau)), 1e-300)
 
-    turn = searcher.roll_until_contact(pose, [c1.point], axis2, PHI_MAX)
-    path.extend(_com_path(turn.poses, com_b, path_points))
-    if turn.end == "failed":
-        return _failed(start, turn, history, path, "step 2")
-    if turn.point is None:
-        c1 = refine(geo, turn.pose, turn.pivots[0])
-        res = _checked_finish(searcher, start, "one_point", [c1], turn.pose, history, path, F, mu)
-        return _set(res, None, axis2(turn.pose, turn.pivots))
-    pose = turn.pose
-    c1 = refine(geo, pose, turn.pivots[0])
-    c2 = refine(geo, pose, turn.point)
-    com = pose.apply(com_b)
-    # step 3: rotate about the two-contact axis
-    axis = c2.point - c1.point
-    axis = axis / float(np.linalg.norm(axis))
-    moment = float(axis @ np.cross(com - c1.point, F))
-    scale = float(np.linalg.norm(F)) * geo.pitch
-    if moment < 0:
-        axis, moment = -axis, -moment
-    if moment <= MOMENT_TOL * scale:
-        # dz/dφ = 0: the second derivative decides
-        restoring = _curvature(com, c1.point, axis) > 0
-        state = "quasi_stable_two_point" if restoring else "unstable_two_point"
-        history.append(Stage(state, [c1, c2], com))
-        res = _checked_finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
-        return _set(res, restoring, (c1.point, axis))
-    history.append(Stage("unstable_two_point", [c1, c2], com))
-    if stop == "two_point":
-        res = _checked_finish(
-            searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
-        )
-        return _set(res, False, (c1.point, axis))
-    sense = axis
-
-    def axis3(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        a = piv[1] - piv[0]
-        a = a / float(np.linalg.norm(a))
-        return piv[0], (a if float(a @ sense) >= 0.0 else -a)
-
     def com_stop(at: Pose, centre: np.ndarray, a: np.ndarray) -> float:
         return _com_min_angle(at.apply(com_b), centre, a)
 
-    turn = searcher.roll_until_contact(pose, [c1.point, c2.point], axis3, PHI_MAX, com_stop)
-    path.extend(_com_path(turn.poses, com_b, path_points))
-    if turn.end == "failed":
-        return _failed(start, turn, history, path, "step 3")
+    pivots, merges = [c1.point], 0
+    while True:
+        if len(pivots) == 1:
+            turn = searcher.roll_until_contact(pose, pivots, axis2, PHI_MAX)
+            path.extend(_com_path(turn.poses, com_b, path_points))
+            if turn.end == "failed":
+                return _failed(start, turn, history, path, "step 2")
+            if turn.end == "merged":  # one pivot cannot merge: its new contact joined it
+                pivots, pose, merges = turn.pivots, turn.pose, merges + 1
+                count[0] = merges
+                if merges > MAX_MERGES:
+                    return _failed(start, _too_many(turn), history, path, "step 2")
+                continue
+            if turn.point is None:
+                c1 = refine(geo, turn.pose, turn.pivots[0])
+                res = _checked_finish(
+                    searcher, start, "one_point", [c1], turn.pose, history, path, F, mu
+                )
+                return _set(res, None, axis2(turn.pose, turn.pivots))
+            pose, pivots = turn.pose, [turn.pivots[0], turn.point]
+        # step 3: rotate about the two-contact axis
+        c1, c2 = (refine(geo, pose, p) for p in pivots)
+        com = pose.apply(com_b)
+        axis = c2.point - c1.point
+        axis = axis / float(np.linalg.norm(axis))
+        moment = float(axis @ np.cross(com - c1.point, F))
+        scale = float(np.linalg.norm(F)) * geo.pitch
+        if moment < 0:
+            axis, moment = -axis, -moment
+        if moment <= MOMENT_TOL * scale:
+            # dz/dφ = 0: the second derivative decides
+            restoring = _curvature(com, c1.point, axis) > 0
+            state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+            history.append(Stage(state, [c1, c2], com))
+            res = _checked_finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
+            return _set(res, restoring, (c1.point, axis))
+        history.append(Stage("unstable_two_point", [c1, c2], com))
+        if stop == "two_point":
+            res = _checked_finish(
+                searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
+            )
+            return _set(res, False, (c1.point, axis))
+        sense = axis
+
+        def axis3(
+            at: Pose, piv: list[np.ndarray], sense: np.ndarray = sense
+        ) -> tuple[np.ndarray, np.ndarray]:
+            a = piv[1] - piv[0]
+            a = a / float(np.linalg.norm(a))
+            return piv[0], (a if float(a @ sense) >= 0.0 else -a)
+
+        turn = searcher.roll_until_contact(pose, pivots, axis3, PHI_MAX, com_stop)
+        path.extend(_com_path(turn.poses, com_b, path_points))
+        if turn.end == "failed":
+            return _failed(start, turn, history, path, "step 3")
+        if turn.end == "merged":
+            pivots, pose, merges = turn.pivots, turn.pose, merges + 1
+            count[0] = merges
+            if merges > MAX_MERGES:
+                return _failed(start, _too_many(turn), history, path, "step 3")
+            if len(pivots) == 1:
+                history.append(
+                    Stage("one_point", [refine(geo, pose, pivots[0])], pose.apply(com_b))
+                )
+            continue
+        break
     if turn.point is not None:
         pose3 = turn.pose
         c1, c2 = (refine(geo, pose3, p) for p in turn.pivots)
@@ -387,6 +438,12 @@ def _rolling_steps(
     history.append(Stage(state, [c1, c2], com_end, turn.angle))
     res = _checked_finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
     return _set(res, restoring, axis3(end, turn.pivots))
+
+
+def _too_many(turn: Turn) -> Turn:
+    """The refusal of a search whose pivots kept merging."""
+    why = f"the pivots merged more than {MAX_MERGES} times"
+    return Turn(turn.angle, turn.pose, turn.pivots, None, "failed", turn.poses, why)
 
 
 def _set(
@@ -412,15 +469,19 @@ def _checked_finish(
     """:func:`_finish` after the hard check of the rolling search.
 
     Every contact's depth of intersection and the least exact gap of all test points must
-    lie within ``DEPTH_TOL · P``; otherwise the start is refused (``search_failed``).
+    lie within ``DEPTH_TOL · P``, and the contacts must be distinct (no two in one valley,
+    :meth:`~.search.Searcher.merged`); otherwise the start is refused (``search_failed``).
     """
     tol = DEPTH_TOL * searcher.geo.pitch
     worst = max((c.depth for c in contacts), default=0.0)
     least = searcher.min_gap(pose, [])[0]
-    if worst > tol or least < -tol:
+    distinct = len(searcher.merged(pose, [c.point for c in contacts]))
+    if worst > tol or least < -tol or distinct < len(contacts):
         why = (
             f"refused: contact depth {worst:.3g} m / least test-point gap {least:.3g} m "
             f"beyond the tolerance {tol:.3g} m ({DEPTH_TOL:g} P)"
+            if distinct == len(contacts)
+            else f"refused: {len(contacts)} contacts but only {distinct} distinct valleys"
         )
         turn = Turn(0.0, pose, [c.point for c in contacts], None, "failed", [], why)
         return _failed(start, turn, history, path, state)

@@ -65,7 +65,11 @@ DEPTH_TOL = 1e-6
 """Largest depth of intersection [pitches] a rolling search's contacts may show; a deeper
 one is refused (state ``search_failed``), never reported (docs/design.md §33)."""
 ROLL_MIN_STEP = 1e-6
-"""Smallest rotation increment [rad] tried before a failed roll is reported."""
+"""Smallest rotation increment [rad] tried before a failed roll is reported, or before two
+pivots whose valleys merge in every smaller increment are merged into one contact."""
+MAX_MERGES = 4
+"""Most pivot merges (:meth:`Searcher.merged`) one rolling search may go through before it
+is refused (``search_failed``)."""
 SURFACE_XTOL = 1e-11
 """Smallest step [m] of the pivots' local minimum search (:meth:`Searcher.surface_min`)."""
 SURFACE_ITER = 400
@@ -242,8 +246,11 @@ class Turn:
         The new contact's touching test point (world) [m], or ``None``.
     end
         ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point),
-        ``"limit"`` or ``"failed"`` (the pivots could not be kept in contact within
-        :data:`ROLL_TOL`: ``pose`` is the last pose that kept them, not a state).
+        ``"limit"``, ``"merged"`` (two pivots rolled into one valley, also in the smallest
+        increment: ``pivots`` are the distinct ones left, every contact found included, and
+        the search goes on about them) or ``"failed"`` (the pivots could not be kept in
+        contact within :data:`ROLL_TOL`: ``pose`` is the last pose that kept them, not a
+        state).
     poses
         The poses passed.
     failure
@@ -868,6 +875,20 @@ class Searcher:
         xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
         return pose, xs, False
 
+    def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
+        """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
+
+        A point whose path to an earlier kept one has a gap maximum below :data:`DISTINCT`
+        above the higher end (:meth:`barrier`; coincident points included) lies in the same
+        valley: it is one contact with it and is dropped (docs/design.md §33).
+        """
+        kept: list[np.ndarray] = []
+        for x in points:
+            if kept and not self.outside_basins(pose, np.atleast_2d(x), kept)[0]:
+                continue
+            kept.append(x)
+        return kept
+
     def touching(
         self, pose: Pose, pivots: list[np.ndarray], subset: tuple[np.ndarray, np.ndarray] | None
     ) -> tuple[float, np.ndarray | None]:
@@ -941,12 +962,20 @@ class Searcher:
         meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
         angle from a pose at which the rotation stops anyway (the centre of mass's lowest
         point); ``limit``: the largest total angle [rad].
+
+        Two pivots whose valleys merge after an increment (:meth:`merged`) are an overshoot
+        first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
+        the contacts of the end pose merge, the rotation ends ``"merged"`` with the distinct
+        pivots left (docs/design.md §33).
         """
         geo = self.geo
         pose, pivots, ok = self.roll(pose, pivots)
         if not ok:
             why = "the pivots could not be brought into contact at the start of the rotation"
             return Turn(0.0, pose, pivots, None, "failed", [pose], why)
+        kept = self.merged(pose, pivots)
+        if len(kept) < len(pivots):
+            return Turn(0.0, pose, kept, None, "merged", [pose])
         centre, axis = axis_of(pose, pivots)
         reach = float(np.max(np.linalg.norm(pose.apply(self.bolt.vertices) - centre, axis=1)))
         reach += geo.pitch
@@ -970,12 +999,14 @@ class Searcher:
 
         def advance(state: tuple, step: float) -> tuple | None:
             """The state turned by ``step`` and rolled, or ``None`` (the roll failed)."""
-            at, piv, c0, a0 = state
+            at, piv, c0, a0 = state[:4]
             moved, piv2, ok = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
             if not ok:
                 return None
+            if len(self.merged(moved, piv2)) < len(piv2):  # no axis through merged pivots
+                return moved, piv2, c0, a0, True
             c1, a1 = axis_of(moved, piv2)
-            return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1)
+            return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1), False
 
         def failed(state: tuple, phi: float, step: float) -> Turn:
             why = (
@@ -985,12 +1016,23 @@ class Searcher:
             )
             return Turn(phi, state[0], state[1], None, "failed", poses, why)
 
+        def merges(trial: tuple | None) -> bool:
+            return trial is not None and trial[4]
+
+        def end_turn(angle: float, at: Pose, piv: list[np.ndarray], point, end: str) -> Turn:
+            """The turn's end, or ``"merged"`` when its contacts merged at the end pose."""
+            every = [*piv] if point is None else [*piv, point]
+            kept = self.merged(at, every)
+            if len(kept) < len(every):
+                return Turn(angle, at, kept, None, "merged", poses)
+            return Turn(angle, at, piv, point, end, poses)
+
         def settle(state: tuple) -> tuple[Pose, list[np.ndarray]]:
             """The end pose with its pivots closed on the valley walk (or as it was)."""
             at, piv, ok = self.roll(state[0], state[1], ref["sub"], polish=True)
             return (at, piv) if ok else (state[0], state[1])
 
-        state = (pose, pivots, centre, axis)
+        state = (pose, pivots, centre, axis, False)
         recull(0.0, pose)
         phi = 0.0
         poses = [pose]
@@ -999,18 +1041,24 @@ class Searcher:
             at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"], polish=True)
             if not ok:
                 at, piv = pose, [*pivots, point]
-            return Turn(0.0, at, piv[:-1], piv[-1], "contact", [at])
+            poses[:] = [at]
+            return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
         while phi < limit - 1e-15:
             step = min(max(0.5 * g / reach, coarse), limit - phi)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
             ending = stop <= step
             step = min(step, stop)
             trial = advance(state, step)
-            while trial is None and step > ROLL_MIN_STEP:  # a smaller increment rolls less
+            # a smaller increment rolls less (and a merge may be an overshoot)
+            while (trial is None or merges(trial)) and step > ROLL_MIN_STEP:
                 step, ending = 0.5 * step, False
                 trial = advance(state, step)
             if trial is None:
                 return failed(state, phi, step)
+            if merges(trial):
+                poses.append(trial[0])
+                kept = self.merged(trial[0], trial[1])
+                return Turn(phi + step, trial[0], kept, None, "merged", poses)
             g_t, point = test(phi + step, trial[0], trial[1])
             if point is not None:
                 lo, hi, hit = 0.0, step, (trial, point)
@@ -1019,6 +1067,10 @@ class Searcher:
                     t_mid = advance(state, mid)
                     if t_mid is None:
                         return failed(state, phi, mid)
+                    if merges(t_mid):
+                        poses.append(t_mid[0])
+                        kept = self.merged(t_mid[0], t_mid[1])
+                        return Turn(phi + mid, t_mid[0], kept, None, "merged", poses)
                     _, p_m = test(phi + mid, t_mid[0], t_mid[1])
                     if p_m is not None:
                         hi, hit = mid, (t_mid, p_m)
@@ -1030,12 +1082,12 @@ class Searcher:
                 if not ok:
                     at, piv = hit[0][0], [*hit[0][1], hit[1]]
                 poses.append(at)
-                return Turn(phi + hi, at, piv[:-1], piv[-1], "contact", poses)
+                return end_turn(phi + hi, at, piv[:-1], piv[-1], "contact")
             state, phi, g = trial, phi + step, g_t
             poses.append(state[0])
             if ending:
-                return Turn(phi, *settle(state), None, "stop", poses)
-        return Turn(phi, *settle(state), None, "limit", poses)
+                return end_turn(phi, *settle(state), None, "stop")
+        return end_turn(phi, *settle(state), None, "limit")
 
 
 def _valley_step(
