@@ -349,10 +349,18 @@ def _same_search(a, b) -> None:
 def exact():
     from forcedist.thread.search import Searcher
 
-    return Searcher(GEO, 0.5, driver="exact")
+    return Searcher(GEO, 0.5, driver="exact", pivot="fixed")
 
 
-def test_mesh_driven_rotations_agree_with_exact_driven(rh, exact):
+@pytest.fixture(scope="module")
+def fixed():
+    """The ``pivot="fixed"`` search with the mesh driver (the drivers matter only there)."""
+    from forcedist.thread.search import Searcher
+
+    return Searcher(GEO, 0.5, driver="mesh", pivot="fixed")
+
+
+def test_mesh_driven_rotations_agree_with_exact_driven(fixed, exact):
     """The default ``mesh`` driver (coal's conservative advancement on the bolt cells away
     from the pivots, finished on the exact solids) reaches the exact driver's state, pose
     and contacts; where coal's meshes touch, the exact least gap outside the pivot is within
@@ -360,6 +368,7 @@ def test_mesh_driven_rotations_agree_with_exact_driven(rh, exact):
     """
     from forcedist.thread.analysis import PHI_MAX
 
+    rh = fixed
     assert rh.driver == "mesh" and exact.driver == "exact"
     assert 0 < rh.chord < 40e-6
     p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
@@ -425,14 +434,15 @@ THREAD_FILES = sorted(PROBLEMS.glob("thread_*.toml"))
 
 @pytest.mark.parametrize("path", THREAD_FILES, ids=[f.stem for f in THREAD_FILES])
 def test_mesh_and_exact_drivers_agree_on_shipped_files(path):
-    """Every shipped thread file (each start of a sweep; one in CI, all when slow): the
-    default mesh driver and the exact driver give bit-identical states, poses and contacts.
+    """Every shipped thread file (each start of a sweep; one in CI, all when slow): with
+    ``pivot="fixed"`` the mesh driver and the exact driver give bit-identical states, poses
+    and contacts.
     """
     from forcedist.thread.search import Searcher
 
     p = fd.load_problem(path)
-    mesh = searcher_for(p.geometry, p.mesh_deflection_deg)
-    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact")
+    mesh = Searcher(p.geometry, p.mesh_deflection_deg, driver="mesh", pivot="fixed")
+    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact", pivot="fixed")
     starts = [p.start] if p.start is not None else list(p.sweep.starts())
     if not run_slow():
         starts = starts[:1]
@@ -443,7 +453,7 @@ def test_mesh_and_exact_drivers_agree_on_shipped_files(path):
 
 
 @pytest.mark.slow
-def test_mesh_and_exact_drivers_agree_on_random_starts(rh, exact):
+def test_mesh_and_exact_drivers_agree_on_random_starts(fixed, exact):
     """Eight seeded random starts (six from above, two deep): the mesh-driven and the
     exact-driven searches reach the same state, pose and contacts, bit for bit.
     """
@@ -452,7 +462,7 @@ def test_mesh_and_exact_drivers_agree_on_random_starts(rh, exact):
     starts += [_random_start(rng) for _ in range(2)]
     for st in starts:
         _same_search(
-            analyse_start(exact, st, MU, MASS, PUSH), analyse_start(rh, st, MU, MASS, PUSH)
+            analyse_start(exact, st, MU, MASS, PUSH), analyse_start(fixed, st, MU, MASS, PUSH)
         )
 
 

@@ -3,22 +3,20 @@
 (docs/design.md §33; Wiedmann & Sturges 2006.)  Poses map bolt-frame points to the nut
 (world) frame, ``x = R x_b + t``.
 
-1. *Lower* the bolt along ``-z`` until the meshes touch: conservative advancement on coal's
-   mesh distance (each step at most the distance over the normal's ``z`` part), closed by
-   bisection to ``TOUCH`` [m].
+1. *Lower* the bolt along ``-z`` until the meshes touch (coal's conservative advancement,
+   closed by bisection to ``TOUCH`` [m]).
 2. *Rotate about the first contact* ``p1`` about the axis of the load's moment about ``p1``
    until a second contact appears.
 3. *Rotate about the two-contact axis* ``p1 p2``, in the sense the load turns the bolt,
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-By default (``pivot="fixed"``) a new contact is sought farther than ``EXCLUDE · P`` from
-fixed pivots (:meth:`Searcher.min_gap`), by the bolt mesh's vertices against the exact nut
-and the nut mesh's vertices against the exact bolt, bisected in the angle; with
-``driver="mesh"`` (the default) coal's distance first advances the rotation
-(:meth:`Searcher.mesh_rotation`).  With ``pivot="roll"`` the pivots roll and a new
-contact is a distinct local minimum of the exact gap (:meth:`Searcher.roll_until_contact`).
-Every contact is then refined on the exact surfaces (:func:`refine`).
+By default (``pivot="fixed"``) a new contact lies farther than ``EXCLUDE · P`` from fixed
+pivots (:meth:`Searcher.min_gap`: mesh vertices against the other exact solid, bisected in
+the angle; ``driver="mesh"`` lets coal's distance advance first).  With ``pivot="roll"``
+the pivots roll, merge when their valleys do, and a new contact is a distinct local
+minimum of the exact gap (:meth:`Searcher.roll_until_contact`).  Every contact is then
+refined on the exact surfaces (:func:`refine`).
 """
 
 from __future__ import annotations
@@ -286,8 +284,9 @@ class Searcher:
     pivot
         ``"fixed"`` (default): the rotations turn about fixed pivots and a new contact lies
         beyond ``EXCLUDE · P``; ``"roll"`` (opt-in): the pivots roll
-        (:meth:`roll_until_contact`) and a new contact is a distinct local minimum of the
-        exact gap (docs/design.md §33).
+        (:meth:`roll_until_contact`), pivots whose valleys merge are one contact
+        (:meth:`merged`), and a new contact is a distinct local minimum of the exact gap;
+        a start it cannot close within ``DEPTH_TOL · P`` is refused (docs/design.md §33).
     """
 
     def __init__(
