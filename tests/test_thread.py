@@ -349,10 +349,18 @@ def _same_search(a, b) -> None:
 def exact():
     from forcedist.thread.search import Searcher
 
-    return Searcher(GEO, 0.5, driver="exact")
+    return Searcher(GEO, 0.5, driver="exact", pivot="fixed")
 
 
-def test_mesh_driven_rotations_agree_with_exact_driven(rh, exact):
+@pytest.fixture(scope="module")
+def fixed():
+    """The ``pivot="fixed"`` search with the mesh driver (the drivers matter only there)."""
+    from forcedist.thread.search import Searcher
+
+    return Searcher(GEO, 0.5, driver="mesh", pivot="fixed")
+
+
+def test_mesh_driven_rotations_agree_with_exact_driven(fixed, exact):
     """The default ``mesh`` driver (coal's conservative advancement on the bolt cells away
     from the pivots, finished on the exact solids) reaches the exact driver's state, pose
     and contacts; where coal's meshes touch, the exact least gap outside the pivot is within
@@ -360,6 +368,7 @@ def test_mesh_driven_rotations_agree_with_exact_driven(rh, exact):
     """
     from forcedist.thread.analysis import PHI_MAX
 
+    rh = fixed
     assert rh.driver == "mesh" and exact.driver == "exact"
     assert 0 < rh.chord < 40e-6
     p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
@@ -425,14 +434,15 @@ THREAD_FILES = sorted(PROBLEMS.glob("thread_*.toml"))
 
 @pytest.mark.parametrize("path", THREAD_FILES, ids=[f.stem for f in THREAD_FILES])
 def test_mesh_and_exact_drivers_agree_on_shipped_files(path):
-    """Every shipped thread file (each start of a sweep; one in CI, all when slow): the
-    default mesh driver and the exact driver give bit-identical states, poses and contacts.
+    """Every shipped thread file (each start of a sweep; one in CI, all when slow): with
+    ``pivot="fixed"`` the mesh driver and the exact driver give bit-identical states, poses
+    and contacts.
     """
     from forcedist.thread.search import Searcher
 
     p = fd.load_problem(path)
-    mesh = searcher_for(p.geometry, p.mesh_deflection_deg)
-    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact")
+    mesh = Searcher(p.geometry, p.mesh_deflection_deg, driver="mesh", pivot="fixed")
+    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact", pivot="fixed")
     starts = [p.start] if p.start is not None else list(p.sweep.starts())
     if not run_slow():
         starts = starts[:1]
@@ -443,7 +453,7 @@ def test_mesh_and_exact_drivers_agree_on_shipped_files(path):
 
 
 @pytest.mark.slow
-def test_mesh_and_exact_drivers_agree_on_random_starts(rh, exact):
+def test_mesh_and_exact_drivers_agree_on_random_starts(fixed, exact):
     """Eight seeded random starts (six from above, two deep): the mesh-driven and the
     exact-driven searches reach the same state, pose and contacts, bit for bit.
     """
@@ -452,7 +462,7 @@ def test_mesh_and_exact_drivers_agree_on_random_starts(rh, exact):
     starts += [_random_start(rng) for _ in range(2)]
     for st in starts:
         _same_search(
-            analyse_start(exact, st, MU, MASS, PUSH), analyse_start(rh, st, MU, MASS, PUSH)
+            analyse_start(exact, st, MU, MASS, PUSH), analyse_start(fixed, st, MU, MASS, PUSH)
         )
 
 
@@ -832,3 +842,184 @@ def test_culled_candidates_give_the_full_least_gap(rh):
         assert culled[0] >= full[0] - 1e-15
         if full[0] <= 0.0:
             assert culled[0] == pytest.approx(full[0], abs=1e-15)
+
+
+def test_rolling_pivots_on_the_three_point_file():
+    """``Searcher(pivot="roll")`` (experimental): the pivots roll to the lowest points of
+    their valleys, so the three-point file reaches the same state with every contact's depth
+    below 1e-8 m and no test point of either solid overlapping the other beyond that; the
+    new contacts are distinct minima (a gap maximum of at least ``DISTINCT`` on the path
+    between every pair).
+    """
+    from forcedist.thread.search import DISTINCT, Searcher
+
+    roll = Searcher(GEO, 0.5, pivot="roll")
+    p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
+    a = analyse_start(roll, p.start, p.mu, p.mass, p.push)
+    assert a.state == "stable_three_point" and len(a.contacts) == 3
+    assert all(abs(c.depth) < 1e-8 for c in a.contacts)
+    assert roll.min_gap(a.pose, [])[0] > -1e-8
+    params = roll.bolt_params(a.pose, np.array([c.point for c in a.contacts]))
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert roll.barrier(a.pose, params[i : i + 1], params[j])[0] >= DISTINCT
+    with pytest.raises(InputError):
+        Searcher(GEO, 0.5, pivot="slide")
+
+
+@pytest.fixture(scope="module")
+def rolling():
+    from forcedist.thread.search import Searcher
+
+    return Searcher(GEO, 0.5, pivot="roll")
+
+
+def test_valley_rule_keeps_a_line_contact_one_and_tells_turns_apart(rh):
+    """The distinct-contact rule of the rolling search (docs/design.md §33): at the coaxial
+    rest the flanks touch along the helix, so two touching points a radian apart on it lie
+    in one valley (no gap rise of ``DISTINCT`` between them); the same flank one turn up
+    is another valley (the crest between them rises by far more than ``DISTINCT``).
+    """
+    from forcedist.thread.search import DISTINCT
+
+    # one lead deeper than the rest computed there (a lead along z maps the thread to itself)
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(0.3 * GEO.pitch, 2 * GEO.lead, 4001)
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a = np.array([[0.0, z0]])
+    along = np.array([1.0, z0 + GEO.hand * GEO.lead / (2 * math.pi)])
+    up = np.array([0.0, z0 + GEO.pitch])
+    for q in (a[0], along, up):
+        assert abs(float(rh.surface_gap(pose, q[0], q[1]))) < 1e-9  # all three touch
+    assert rh.barrier(pose, a, along)[0] < DISTINCT
+    assert rh.barrier(pose, a, up)[0] > 100 * DISTINCT
+
+
+def _two_point(rolling):
+    p = fd.load_problem(PROBLEMS / "thread_m8_two_point.toml")
+    assert p.geometry == GEO
+    return p
+
+
+def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monkeypatch):
+    """A start whose contacts are deeper than ``DEPTH_TOL · P`` (here: a tolerance made
+    tiny) or whose pivots cannot be kept in contact within the correction cap is
+    ``search_failed`` with its reason, in the result, the headline and the Solution.
+    """
+    from forcedist.thread import analysis, search
+    from forcedist.thread.answer import solution_of
+
+    p = _two_point(rolling)
+    ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert ok.state == "unstable_two_point" and ok.failure == ""
+    assert max(c.depth for c in ok.contacts) <= search.DEPTH_TOL * GEO.pitch
+    monkeypatch.setattr(analysis, "DEPTH_TOL", 1e-12)
+    deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert deep.state == "search_failed" and "refused" in deep.failure
+    sol = solution_of(deep, p.mu, 0.0)
+    assert sol.status == "solver_error" and sol.message == deep.failure
+    assert sol.result.headline.startswith("search failed")
+    assert sol.result.to_dict()["failure"] == deep.failure
+    monkeypatch.setattr(analysis, "DEPTH_TOL", search.DEPTH_TOL)
+    monkeypatch.setattr(search, "ROLL_CAP", 1e-12)
+    capped = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    assert capped.state == "search_failed" and capped.failure.startswith("step 2")
+
+
+def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
+    """The offset start's chamfer contact splits and rolls round the countersink into the
+    bore; with the twist correction every step stays closed (the translation-only
+    correction reached 0.47 mm): a three-point state with every depth and every test
+    point's overlap within ``DEPTH_TOL · P``.
+    """
+    from forcedist.thread.search import DEPTH_TOL
+
+    p = fd.load_problem(PROBLEMS / "thread_m8_offset.toml")
+    assert p.geometry == GEO
+    a = analyse_start(rolling, p.start, p.mu, p.mass, p.push)
+    tol = DEPTH_TOL * GEO.pitch
+    assert a.state == "stable_three_point", a.failure
+    assert all(abs(c.depth) <= tol for c in a.contacts)
+    assert rolling.min_gap(a.pose, [])[0] >= -tol
+
+
+def _distinct_or_refused(searcher, a) -> None:
+    """A rolling search's answer: refused with its reason, or distinct shallow contacts."""
+    from forcedist.thread.search import DEPTH_TOL
+
+    if a.state == "search_failed":
+        assert a.failure and a.force is None
+        return
+    tol = DEPTH_TOL * searcher.geo.pitch
+    points = [c.point for c in a.contacts]
+    assert len(searcher.merged(a.pose, points)) == len(points), a.start
+    assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
+    for i, p in enumerate(points):
+        for q in points[i + 1 :]:
+            assert np.linalg.norm(p - q) > 1e-6
+
+
+def test_merged_pivots_are_one_contact(rh):
+    """``Searcher.merged``: points in one valley (coincident, or a radian apart along the
+    coaxial flanks' line contact) are one contact; the same flank one turn up is another.
+    """
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(0.3 * GEO.pitch, 2 * GEO.lead, 4001)
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a = pose.apply(GEO.bolt_point(0.0, z0))
+    along = pose.apply(GEO.bolt_point(1.0, z0 + GEO.hand * GEO.lead / (2 * math.pi)))
+    up = pose.apply(GEO.bolt_point(0.0, z0 + GEO.pitch))
+    assert len(rh.merged(pose, [a, a + 1e-10])) == 1
+    assert len(rh.merged(pose, [a, along])) == 1
+    kept = rh.merged(pose, [a, up, along])
+    assert len(kept) == 2 and kept[0] is a and kept[1] is up
+
+
+def test_rolling_search_merges_pivots_on_a_deep_start(rolling):
+    """``_deep_start(rng(6))``: in step 3 the two rolled pivots fall into one valley (before
+    the merge rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was
+    reported three-point on two identical contacts).  Now the merged pivot is one contact,
+    step 2 runs again about it, and the state found has distinct contacts within
+    ``DEPTH_TOL · P``.
+    """
+    a = analyse_start(rolling, _deep_start(np.random.default_rng(6), GEO), MU, MASS, PUSH)
+    assert a.merges >= 1
+    states = [h.state for h in a.history]
+    assert "one_point" in states[states.index("unstable_two_point") :]  # back to step 2
+    assert a.state == "stable_three_point", a.failure
+    _distinct_or_refused(rolling, a)
+
+
+def test_contacts_in_one_valley_are_refused(rolling):
+    """The final check: a state listing one contact twice is ``search_failed``, never a
+    three-point state on two identical contacts.
+    """
+    from forcedist.thread import analysis
+
+    p = _two_point(rolling)
+    ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
+    c1, c2 = ok.contacts
+    F = load_of(p.mass, p.push)
+    bad = analysis._checked_finish(
+        rolling, p.start, "stable_three_point", [c1, c1, c2], ok.pose, [], [], F, p.mu
+    )
+    assert bad.state == "search_failed" and "distinct" in bad.failure
+
+
+@pytest.mark.slow
+def test_rolling_search_on_seeded_deep_starts(rolling):
+    """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
+    distinct contacts within ``DEPTH_TOL · P`` or is refused; several really merge pivots.
+    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), seed 10 refused (a
+    contact 5.1 nm deep), the rest stable three-point.
+    """
+    merged = 0
+    for seed in range(16):
+        try:
+            st = _deep_start(np.random.default_rng(seed), GEO)
+            a = analyse_start(rolling, st, MU, MASS, PUSH)
+        except InputError:  # the tilted bolt overlaps the nut at its starting depth
+            continue
+        merged += a.merges > 0
+        _distinct_or_refused(rolling, a)
+    assert merged >= 2

@@ -30,11 +30,14 @@ from ..wrench import DEFAULT_GRAVITY
 from . import forces as fv
 from .geometry import HELICAL, ThreadGeometry
 from .search import (
+    DEPTH_TOL,
     LINE_TOL,
+    MAX_MERGES,
     PHI_MAX,
     Pose,
     Searcher,
     ThreadContact,
+    Turn,
     line_direction,
     refine,
     start_rotation,
@@ -47,8 +50,10 @@ STATES = (
     "line",
     "one_point",
     "no_contact",
+    "search_failed",
 )
-"""Every final state, best first."""
+"""Every final state, best first; ``search_failed``: the rolling pivots could not be kept
+in contact (:attr:`StartAnalysis.failure` says why), so there is no state to report."""
 
 MOMENT_TOL = 1e-9
 """Relative axis moment ``|a · M| / (|F| P)`` below which ``dz_c/dφ`` counts as zero."""
@@ -144,6 +149,13 @@ class StartAnalysis:
         ``stable_three_point``, ``quasi_stable_two_point`` and ``line``).
     note
         The disagreement in words, or ``""``.
+    helical
+        Whether every contact lies on a helical nut feature below the countersink.
+    failure
+        ``search_failed``: why the search could not keep its pivots in contact (the
+        ``contacts`` and ``pose`` are the last ones it trusted, not a state); else ``""``.
+    merges
+        How often the rolling search merged pivots that rolled into one valley.
     """
 
     start: Start
@@ -158,6 +170,8 @@ class StartAnalysis:
     agree: bool = True
     note: str = ""
     helical: bool = field(default=False)
+    failure: str = ""
+    merges: int = 0
 
     @property
     def margin(self) -> float | None:
@@ -219,6 +233,8 @@ def analyse_start(
             searcher, start, "line", _line_contacts(searcher, pose, c1), pose, history, path, F, mu
         )
         return res
+    if searcher.pivot == "roll":
+        return _rolling_steps(searcher, start, c1, pose, history, path, F, mu, path_points, stop)
     if stop == "one_point":
         return _finish(searcher, start, "one_point", [c1], pose, history, path, F, mu)
     # step 2: pivot about the first contact, about the load's moment
@@ -279,6 +295,216 @@ def analyse_start(
     res = _finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
     res.restoring, res.pivot = restoring, (c1.point, axis)
     return res
+
+
+def _rolling_steps(
+    searcher: Searcher,
+    start: Start,
+    c1: ThreadContact,
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+    path_points: int,
+    stop: str,
+) -> StartAnalysis:
+    """Steps 2 and 3 with rolling pivots (``Searcher(pivot="roll")``, docs/design.md §33).
+
+    Pivots that roll into one valley (a ``"merged"`` turn) are one contact: the search goes
+    on about the distinct ones left (step 2 again for one), at most ``MAX_MERGES`` times.
+    """
+    count = [0]
+    res = _rolling_search(searcher, start, c1, pose, history, path, F, mu, path_points, stop, count)
+    res.merges = count[0]
+    return res
+
+
+def _rolling_search(
+    searcher: Searcher,
+    start: Start,
+    c1: ThreadContact,
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+    path_points: int,
+    stop: str,
+    count: list[int],
+) -> StartAnalysis:
+    """:func:`_rolling_steps`, counting the merges in ``count[0]``."""
+    geo = searcher.geo
+    com_b = geo.mass_centre
+    if stop == "one_point":  # the lowering's contact, closed like a pivot
+        at, piv, ok = searcher.roll(pose, [c1.point], polish=True)
+        if not ok:
+            turn = Turn(0.0, at, piv, None, "failed", [], "the first contact could not be closed")
+            return _failed(start, turn, history, path, "step 1")
+        c1 = refine(geo, at, piv[0])
+        return _checked_finish(searcher, start, "one_point", [c1], at, history, path, F, mu)
+
+    # step 2: pivot about the (rolling) first contact, about the load's moment about it
+    def axis2(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        tau = np.cross(at.apply(com_b) - piv[0], F)
+        return piv[0], tau / max(float(np.linalg.norm(tau)), 1e-300)
+
+    def com_stop(at: Pose, centre: np.ndarray, a: np.ndarray) -> float:
+        return _com_min_angle(at.apply(com_b), centre, a)
+
+    pivots, merges = [c1.point], 0
+    while True:
+        if len(pivots) == 1:
+            turn = searcher.roll_until_contact(pose, pivots, axis2, PHI_MAX)
+            path.extend(_com_path(turn.poses, com_b, path_points))
+            if turn.end == "failed":
+                return _failed(start, turn, history, path, "step 2")
+            if turn.end == "merged":  # one pivot cannot merge: its new contact joined it
+                pivots, pose, merges = turn.pivots, turn.pose, merges + 1
+                count[0] = merges
+                if merges > MAX_MERGES:
+                    return _failed(start, _too_many(turn), history, path, "step 2")
+                continue
+            if turn.point is None:
+                c1 = refine(geo, turn.pose, turn.pivots[0])
+                res = _checked_finish(
+                    searcher, start, "one_point", [c1], turn.pose, history, path, F, mu
+                )
+                return _set(res, None, axis2(turn.pose, turn.pivots))
+            pose, pivots = turn.pose, [turn.pivots[0], turn.point]
+        # step 3: rotate about the two-contact axis
+        c1, c2 = (refine(geo, pose, p) for p in pivots)
+        com = pose.apply(com_b)
+        axis = c2.point - c1.point
+        axis = axis / float(np.linalg.norm(axis))
+        moment = float(axis @ np.cross(com - c1.point, F))
+        scale = float(np.linalg.norm(F)) * geo.pitch
+        if moment < 0:
+            axis, moment = -axis, -moment
+        if moment <= MOMENT_TOL * scale:
+            # dz/dφ = 0: the second derivative decides
+            restoring = _curvature(com, c1.point, axis) > 0
+            state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+            history.append(Stage(state, [c1, c2], com))
+            res = _checked_finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
+            return _set(res, restoring, (c1.point, axis))
+        history.append(Stage("unstable_two_point", [c1, c2], com))
+        if stop == "two_point":
+            res = _checked_finish(
+                searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
+            )
+            return _set(res, False, (c1.point, axis))
+        sense = axis
+
+        def axis3(
+            at: Pose, piv: list[np.ndarray], sense: np.ndarray = sense
+        ) -> tuple[np.ndarray, np.ndarray]:
+            a = piv[1] - piv[0]
+            a = a / float(np.linalg.norm(a))
+            return piv[0], (a if float(a @ sense) >= 0.0 else -a)
+
+        turn = searcher.roll_until_contact(pose, pivots, axis3, PHI_MAX, com_stop)
+        path.extend(_com_path(turn.poses, com_b, path_points))
+        if turn.end == "failed":
+            return _failed(start, turn, history, path, "step 3")
+        if turn.end == "merged":
+            pivots, pose, merges = turn.pivots, turn.pose, merges + 1
+            count[0] = merges
+            if merges > MAX_MERGES:
+                return _failed(start, _too_many(turn), history, path, "step 3")
+            if len(pivots) == 1:
+                history.append(
+                    Stage("one_point", [refine(geo, pose, pivots[0])], pose.apply(com_b))
+                )
+            continue
+        break
+    if turn.point is not None:
+        pose3 = turn.pose
+        c1, c2 = (refine(geo, pose3, p) for p in turn.pivots)
+        c3 = refine(geo, pose3, turn.point)
+        com3 = pose3.apply(com_b)
+        history.append(Stage("stable_three_point", [c1, c2, c3], com3, turn.angle))
+        res = _checked_finish(
+            searcher, start, "stable_three_point", [c1, c2, c3], pose3, history, path, F, mu
+        )
+        return _set(res, None, axis3(pose3, turn.pivots))
+    end = turn.pose
+    c1, c2 = (refine(geo, end, p) for p in turn.pivots)
+    com_end = end.apply(com_b)
+    if turn.end == "stop":
+        state, restoring = "quasi_stable_two_point", True
+    else:
+        state, restoring = "unstable_two_point", False
+    history.append(Stage(state, [c1, c2], com_end, turn.angle))
+    res = _checked_finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
+    return _set(res, restoring, axis3(end, turn.pivots))
+
+
+def _too_many(turn: Turn) -> Turn:
+    """The refusal of a search whose pivots kept merging."""
+    why = f"the pivots merged more than {MAX_MERGES} times"
+    return Turn(turn.angle, turn.pose, turn.pivots, None, "failed", turn.poses, why)
+
+
+def _set(
+    res: StartAnalysis, restoring: bool | None, pivot: tuple[np.ndarray, np.ndarray]
+) -> StartAnalysis:
+    """Record the restoring sense and the last rotation's pivot, unless the start failed."""
+    if res.state != "search_failed":
+        res.restoring, res.pivot = restoring, pivot
+    return res
+
+
+def _checked_finish(
+    searcher: Searcher,
+    start: Start,
+    state: str,
+    contacts: list[ThreadContact],
+    pose: Pose,
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+) -> StartAnalysis:
+    """:func:`_finish` after the hard check of the rolling search.
+
+    Every contact's depth of intersection and the least exact gap of all test points must
+    lie within ``DEPTH_TOL · P``, and the contacts must be distinct (no two in one valley,
+    :meth:`~.search.Searcher.merged`); otherwise the start is refused (``search_failed``).
+    """
+    tol = DEPTH_TOL * searcher.geo.pitch
+    worst = max((c.depth for c in contacts), default=0.0)
+    least = searcher.min_gap(pose, [])[0]
+    distinct = len(searcher.merged(pose, [c.point for c in contacts]))
+    if worst > tol or least < -tol or distinct < len(contacts):
+        why = (
+            f"refused: contact depth {worst:.3g} m / least test-point gap {least:.3g} m "
+            f"beyond the tolerance {tol:.3g} m ({DEPTH_TOL:g} P)"
+            if distinct == len(contacts)
+            else f"refused: {len(contacts)} contacts but only {distinct} distinct valleys"
+        )
+        turn = Turn(0.0, pose, [c.point for c in contacts], None, "failed", [], why)
+        return _failed(start, turn, history, path, state)
+    return _finish(searcher, start, state, contacts, pose, history, path, F, mu)
+
+
+def _failed(
+    start: Start, turn: Turn, history: list[Stage], path: list[np.ndarray], step: str
+) -> StartAnalysis:
+    """The typed failure of a rolling rotation: no state, no force view, the reason."""
+    last = history[-1].contacts if history else []
+    return StartAnalysis(
+        start, "search_failed", last, turn.pose, history, np.array(path), None,
+        pivot=None, agree=True, note="", failure=f"{step}: {turn.failure}",
+    )  # fmt: skip
+
+
+def _com_path(poses: list[Pose], com_b: np.ndarray, k: int) -> list[np.ndarray]:
+    """Up to ``k`` centre-of-mass positions [m] along a rotation's poses (after the first)."""
+    rest = poses[1:]
+    if len(rest) > k:
+        rest = [rest[i] for i in np.linspace(0, len(rest) - 1, k).round().astype(int)]
+    return [p.apply(com_b) for p in rest]
 
 
 def _curvature(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:

@@ -3,20 +3,20 @@
 (docs/design.md §33; Wiedmann & Sturges 2006.)  Poses map bolt-frame points to the nut
 (world) frame, ``x = R x_b + t``.
 
-1. *Lower* the bolt along ``-z`` until the meshes touch: conservative advancement on coal's
-   mesh distance (each step at most the distance over the normal's ``z`` part), closed by
-   bisection to ``TOUCH`` [m].
+1. *Lower* the bolt along ``-z`` until the meshes touch (coal's conservative advancement,
+   closed by bisection to ``TOUCH`` [m]).
 2. *Rotate about the first contact* ``p1`` about the axis of the load's moment about ``p1``
    until a second contact appears.
 3. *Rotate about the two-contact axis* ``p1 p2``, in the sense the load turns the bolt,
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-In the rotations a new contact is sought farther than ``EXCLUDE · P`` from the pivots, by
-the bolt mesh's vertices against the exact nut and the nut mesh's vertices against the
-exact bolt (:meth:`Searcher.min_gap`), bisected in the angle; with ``driver="mesh"`` (the
-default) coal's distance first advances the rotation (:meth:`Searcher.mesh_rotation`).
-Every contact is then refined on the exact surfaces (:func:`refine`).
+By default (``pivot="fixed"``) a new contact lies farther than ``EXCLUDE · P`` from fixed
+pivots (:meth:`Searcher.min_gap`: mesh vertices against the other exact solid, bisected in
+the angle; ``driver="mesh"`` lets coal's distance advance first).  With ``pivot="roll"``
+the pivots roll, merge when their valleys do, and a new contact is a distinct local
+minimum of the exact gap (:meth:`Searcher.roll_until_contact`).  Every contact is then
+refined on the exact surfaces (:func:`refine`).
 """
 
 from __future__ import annotations
@@ -47,8 +47,43 @@ vertex test against the exact solids alone."""
 TOUCH = 1e-8
 """Mesh distance [m] at which the lowering stops (contact)."""
 EXCLUDE = 1.5
-"""A new contact lies farther than ``EXCLUDE · P`` from the existing ones (a rolling line
-contact of the chamfer on the countersink is one contact, not several)."""
+"""The ``pivot="fixed"`` rule: a new contact lies farther than ``EXCLUDE · P``
+from the existing ones."""
+DISTINCT = 1e-7
+"""``δ`` [m] of the rolling search: two local minima of the exact gap are distinct contacts
+when the gap rises by at least this between them (:meth:`Searcher.barrier`); ten times
+:data:`TOUCH`, a hundred times :data:`ROLL_TOL`."""
+ROLL_TOL = 1e-9
+"""A rolled pivot's exact gap [m] is closed to within this (:meth:`Searcher.roll`)."""
+ROLL_CAP = 1.0 / 40.0
+"""Most total twist correction [pitches] of one rolled increment (:meth:`Searcher.roll`)."""
+ROLL_ITER = 40
+"""Most correction moves of one rolled increment."""
+DEPTH_TOL = 1e-6
+"""Largest depth of intersection [pitches] a rolling search's contacts may show; a deeper
+one is refused (state ``search_failed``), never reported (docs/design.md §33)."""
+ROLL_MIN_STEP = 1e-6
+"""Smallest rotation increment [rad] tried before a failed roll is reported, or before two
+pivots whose valleys merge in every smaller increment are merged into one contact."""
+MAX_MERGES = 4
+"""Most pivot merges (:meth:`Searcher.merged`) one rolling search may go through before it
+is refused (``search_failed``)."""
+SURFACE_XTOL = 1e-11
+"""Smallest step [m] of the pivots' local minimum search (:meth:`Searcher.surface_min`)."""
+SURFACE_ITER = 400
+"""Most moves of that search."""
+VALLEY_H0, VALLEY_H1 = 2e-5, 1e-10
+"""Largest and smallest step [m] of the kink-valley walk (:func:`_valley_step`)."""
+VALLEY_GOLDEN = 48
+"""Golden-section iterations across a valley step (``0.618^48 ≈ 1e-10`` of ``2h``)."""
+VALLEY_ITER = 60
+"""Most kink-valley steps of one polished minimum search."""
+BASIN_CHUNKS = 8
+"""Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
+PIVOTS = ("fixed", "roll")
+"""How the rotations treat their pivots: fixed (the default: new contacts beyond
+``EXCLUDE · P``) or rolling (opt-in: new contacts are distinct local minima of the exact
+gap)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 NEAR = 3.0
@@ -193,6 +228,42 @@ class SearchStage:
     com_path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
+@dataclass
+class Turn:
+    """The end of one rolling rotation (:meth:`Searcher.rotate_until_contact`).
+
+    Attributes
+    ----------
+    angle
+        Total angle turned [rad].
+    pose
+        The pose reached.
+    pivots
+        The rolled pivots there (world points) [m].
+    point
+        The new contact's touching test point (world) [m], or ``None``.
+    end
+        ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point),
+        ``"limit"``, ``"merged"`` (two pivots rolled into one valley, also in the smallest
+        increment: ``pivots`` are the distinct ones left, every contact found included, and
+        the search goes on about them) or ``"failed"`` (the pivots could not be kept in
+        contact within :data:`ROLL_TOL`: ``pose`` is the last pose that kept them, not a
+        state).
+    poses
+        The poses passed.
+    failure
+        Why the rotation failed, or ``""``.
+    """
+
+    angle: float
+    pose: Pose
+    pivots: list[np.ndarray]
+    point: np.ndarray | None
+    end: str
+    poses: list[Pose]
+    failure: str = ""
+
+
 class Searcher:
     """The meshes and queries of one thread pair.
 
@@ -203,17 +274,33 @@ class Searcher:
     deflection_deg
         Angular deflection of both meshes [deg].
     driver
-        ``"mesh"`` (default): coal's mesh distance drives the rotations of steps 2 and 3
-        until the meshes are within :attr:`chord` of a new contact, and the exact solids
-        finish; ``"exact"``: the vertex test against the exact solids drives them
-        throughout.  Both give the same contact angles, poses and contacts.
+        With ``pivot="fixed"``: ``"mesh"`` (default): coal's mesh distance drives the
+        rotations of steps 2 and 3 until the meshes are within :attr:`chord` of a new
+        contact, and the exact solids finish; ``"exact"``: the vertex test against the
+        exact solids drives them throughout.  Both give the same contact angles, poses and
+        contacts.  With ``pivot="roll"`` the rotations are always driven by the exact
+        vertex test (:meth:`roll_until_contact`; coal drives only the lowering), so
+        ``driver`` has no effect there (docs/design.md §33).
+    pivot
+        ``"fixed"`` (default): the rotations turn about fixed pivots and a new contact lies
+        beyond ``EXCLUDE · P``; ``"roll"`` (opt-in): the pivots roll
+        (:meth:`roll_until_contact`), pivots whose valleys merge are one contact
+        (:meth:`merged`), and a new contact is a distinct local minimum of the exact gap;
+        a start it cannot close within ``DEPTH_TOL · P`` is refused (docs/design.md §33).
     """
 
     def __init__(
-        self, geo: ThreadGeometry, deflection_deg: float = DEFLECTION_DEG, driver: str = "mesh"
+        self,
+        geo: ThreadGeometry,
+        deflection_deg: float = DEFLECTION_DEG,
+        driver: str = "mesh",
+        pivot: str = "fixed",
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))
+        if pivot not in PIVOTS:
+            raise InputError("pivot", "unknown pivot rule", pivot, list(PIVOTS))
+        self.pivot = pivot
         self.geo = geo
         self.bolt: ThreadMesh = bolt_mesh(geo, deflection_deg)
         self.nut: ThreadMesh = nut_mesh(geo, deflection_deg)
@@ -231,6 +318,7 @@ class Searcher:
         self._nut_inner = np.vstack([inner, sink])
         self._bolt_points = np.vstack([self.bolt.vertices, cham])
         self.driver = driver
+        self._gaps_memo: tuple | None = None
         meshed = replace(geo, length=mesh_length(geo))
         self.chord = _deviation(self.bolt, meshed.bolt_gap, math.inf) + _deviation(
             self.nut, geo.nut_gap, nut_outer_radius(geo) - 1e-6
@@ -433,6 +521,9 @@ class Searcher:
     ) -> tuple[float | None, float | None]:
         """The mesh-driven part of a rotation: ``(clear, touch)`` angles [rad].
 
+        Used by the ``pivot="fixed"`` search only (its culling is the ``EXCLUDE · P`` rule);
+        the rolling search does not call it.
+
         The bolt cells whose bounding spheres lie beyond ``NEAR · P`` of the pivots are the
         *far* part: coal's distance ``d`` of those cells to the nut mesh
         (:meth:`mesh_distance`) certifies a window of ``(d - 2 chord) / reach`` rad
@@ -564,6 +655,492 @@ class Searcher:
                 return hi, pose.rotated(centre, axis, hi)
             phi, g = nxt, g_next
         return None
+
+    # ----- the rolling pivot and distinct contacts ------------------------------------
+    def surface_gap(self, pose: Pose, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The exact separation function on the bolt surface: ``nut_gap`` of the bolt point.
+
+        ``theta``, ``z`` [rad, m] (any matching shapes) are the bolt's cylindrical
+        parameters, ``z`` clipped to the bolt; the value [m] is the nut's signed function at
+        the bolt surface point placed by ``pose`` (zero: touching, negative: overlapping).
+        Its local minima are the contacts (docs/design.md §33).
+        """
+        geo = self.geo
+        th = np.asarray(theta, dtype=float)
+        zz = np.clip(np.asarray(z, dtype=float), 0.0, geo.length)
+        r = geo.bolt_radius(th, zz)
+        xb = np.stack([r * np.cos(th), r * np.sin(th), zz], axis=-1)
+        return geo.nut_gap(pose.apply(xb))
+
+    def nut_surface_gap(self, pose: Pose, theta: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The exact separation function on the nut surface: ``bolt_gap`` of the nut point.
+
+        ``theta``, ``z`` [rad, m]: the nut's cylindrical parameters, ``z`` clipped to the
+        nut; the value [m] is the bolt's signed function at the nut surface point, seen from
+        the bolt placed by ``pose``.  Its local minima are the contacts of a nut edge (crest,
+        crease, rim) on a bolt face, which :meth:`surface_gap` sees only as a kink.
+        """
+        geo = self.geo
+        th = np.asarray(theta, dtype=float)
+        zz = np.clip(np.asarray(z, dtype=float), -geo.height, 0.0)
+        r = geo.nut_radius(th, zz)
+        x = np.stack([r * np.cos(th), r * np.sin(th), zz], axis=-1)
+        return geo.bolt_gap(pose.inverse(x))
+
+    def surface_min(
+        self,
+        pose: Pose,
+        theta: float,
+        z: float,
+        h0: float | None = None,
+        nut: bool = False,
+        polish: bool = False,
+    ) -> tuple[float, float, float]:
+        """Local minimum of :meth:`surface_gap` from ``(theta, z)``: ``(θ, z, gap)``.
+
+        A vectorised multi-scale pattern search on the arc length ``r θ`` and ``z``, along
+        the parameter axes, their diagonals, the helix and the normal to it (the directions
+        of the solids' edges), at steps ``h0 · 2^-j`` down to :data:`SURFACE_XTOL`.
+        ``nut``: the same on the nut surface (:meth:`nut_surface_gap`, nut parameters).
+        ``polish``: then walk along a kink valley (an edge of one solid on a face of the
+        other, where a pattern search stalls): :func:`_valley_step` until it gains nothing.
+        """
+        geo = self.geo
+        if nut:
+            fn, z_lo, z_hi, radius = self.nut_surface_gap, -geo.height, 0.0, geo.nut_radius
+        else:
+            fn, z_lo, z_hi, radius = self.surface_gap, 0.0, geo.length, geo.bolt_radius
+        r0 = max(float(radius(np.asarray(theta), np.asarray(z))), 1e-4)
+        h0 = geo.pitch / 16 if h0 is None else h0
+        slope = geo.hand * geo.lead / (2 * math.pi * r0)  # dz/ds along the helix
+        dirs = np.array([[1, 0], [0, 1], [1, 1], [1, -1], [1, slope], [-slope, 1]], dtype=float)
+        dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+        dirs = np.vstack([dirs, -dirs])
+        n_scales = max(1, math.ceil(math.log2(h0 / SURFACE_XTOL)))
+        steps = h0 * 0.5 ** np.arange(n_scales)
+        ds = (dirs[:, None, :] * steps[None, :, None]).reshape(-1, 2)
+
+        def pattern(th: float, zz: float, best: float) -> tuple[float, float, float]:
+            for _ in range(SURFACE_ITER):
+                ths = th + ds[:, 0] / r0
+                zs = np.clip(zz + ds[:, 1], z_lo, z_hi)
+                values = fn(pose, ths, zs)
+                i = int(np.argmin(values))
+                if not values[i] < best:
+                    break
+                th, zz, best = float(ths[i]), float(zs[i]), float(values[i])
+            return th, zz, best
+
+        th, zz = float(theta), min(max(float(z), z_lo), z_hi)
+        th, zz, best = pattern(th, zz, float(fn(pose, np.asarray(th), np.asarray(zz))))
+        for _ in range(VALLEY_ITER if polish else 0):
+            step = _valley_step(lambda a, b: fn(pose, a, b), r0, th, zz, best, (z_lo, z_hi))
+            if step is None:
+                break
+            th, zz, best = pattern(*step)
+        return th, zz, best
+
+    def barrier(self, pose: Pose, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Height [m] of the gap maximum between surface points ``a`` and ``b``.
+
+        ``a``, ``b``: bolt parameters ``(θ, z)``, shapes ``(k, 2)`` and ``(2,)``.  Along the
+        straight path in ``(θ, z)`` (the shorter way round; helices and circles, the solids'
+        edge directions, are straight there) :meth:`surface_gap` is sampled every ``P/64``
+        at most; the result is its maximum minus the larger end value.  Two minima are
+        distinct contacts when it is at least :data:`DISTINCT`.
+        """
+        a = np.atleast_2d(np.asarray(a, dtype=float))
+        dth = (b[0] - a[:, 0] + math.pi) % (2 * math.pi) - math.pi
+        dz = b[1] - a[:, 1]
+        r = self.geo.size.d / 2
+        length = float(np.max(np.hypot(r * dth, dz))) if len(a) else 0.0
+        n = int(min(max(8, math.ceil(length / (self.geo.pitch / 64))), 512))
+        s = np.linspace(0.0, 1.0, n + 1)
+        th = a[:, 0, None] + s[None, :] * dth[:, None]
+        zz = a[:, 1, None] + s[None, :] * dz[:, None]
+        f = self.surface_gap(pose, th, zz)
+        ends = np.maximum(f[:, 0], f[:, -1])
+        return np.max(f, axis=1) - ends
+
+    def bolt_params(self, pose: Pose, x: np.ndarray) -> np.ndarray:
+        """Bolt cylindrical parameters ``(θ, z)`` of world points ``x`` ``(k, 3)``: ``(k, 2)``."""
+        xb = pose.inverse(np.atleast_2d(x))
+        return np.column_stack([np.arctan2(xb[:, 1], xb[:, 0]), xb[:, 2]])
+
+    def outside_basins(self, pose: Pose, x: np.ndarray, pivots: list[np.ndarray]) -> np.ndarray:
+        """Mask of world points ``x`` ``(k, 3)`` not in the valley of any pivot.
+
+        A point is in a pivot's valley when the gap maximum on the path between them
+        (:meth:`barrier`) is below :data:`DISTINCT`: its local minimum is not a new contact.
+        """
+        out = np.ones(len(x), dtype=bool)
+        if not len(x) or not pivots:
+            return out
+        a = self.bolt_params(pose, x)
+        for p in pivots:
+            b = self.bolt_params(pose, p)[0]
+            out &= self.barrier(pose, a, b) >= DISTINCT
+        return out
+
+    def roll(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        subset: tuple[np.ndarray, np.ndarray] | None = None,
+        polish: bool = False,
+    ) -> tuple[Pose, list[np.ndarray], bool]:
+        """Re-find the pivots as the lowest points of their valleys and restore contact.
+
+        Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
+        lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
+        descends again from there.  The bolt is then moved by the least-norm twist
+        ``ξ = (v, L ω)`` that closes every pivot's gap ``g_j`` to first order,
+        ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``: the unit
+        gradient of ``nut_gap`` at the pivot ``x_j`` and its norm; ``c`` the pivots' mean;
+        ``L`` the bolt's half-diagonal; :func:`_twisted`).
+        ``k_j`` is the secant factor of the previous move (the slope the gap showed over the
+        slope predicted: at an edge on an edge the one-sided gradient is not the slope); a
+        move that does not reduce the largest ``|g_j|`` is halved and retried.  It stops
+        when every ``|g_j| <= ROLL_TOL`` and no point of a valley lies lower.  ``subset``:
+        the test points (:meth:`candidates`).  ``polish`` (a state's final pose): once
+        closed, the minima are re-found with the kink-valley walk (:meth:`surface_min`) and
+        the gaps closed again with them.
+
+        Returns ``(pose, pivots (world), ok)``; ``ok`` is ``False`` when the gaps could not
+        be closed within :data:`ROLL_ITER` moves whose lengths ``|ξ|`` sum to at most
+        ``ROLL_CAP · P`` (docs/design.md §33).
+        """
+        geo = self.geo
+        cap = ROLL_CAP * geo.pitch
+        L = math.hypot(geo.length, geo.size.d / 2)
+        params = [self.bolt_params(pose, p)[0] for p in pivots]
+        used = 0.0
+        factor = np.ones(len(pivots))
+        fine = False  # the minima found with the kink-valley walk
+        # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
+        last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        for it in range(ROLL_ITER):
+            found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=fine) for q in params]
+            deeper = False
+            # the valleys' test points: at the first move and once closed (in between the
+            # moves are corrections of at most ROLL_CAP P and the pivots stay in them)
+            if it == 0 or max(abs(f[2]) for f in found) <= ROLL_TOL:
+                x, g = self._gaps(pose, subset)
+                for j, f in enumerate(found):
+                    pivot = pose.apply(geo.bolt_point(f[0], f[1]))
+                    low = np.flatnonzero(g < f[2] - ROLL_TOL)
+                    low = low[np.argsort(g[low])][:256]
+                    if not len(low):
+                        continue
+                    inside = ~self.outside_basins(pose, x[low], [pivot])
+                    if inside.any():
+                        q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
+                        again = self.surface_min(pose, float(q[0]), float(q[1]))
+                        if again[2] < f[2] - ROLL_TOL:
+                            found[j], deeper = again, True
+            params = [np.array(f[:2]) for f in found]
+            xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+            gaps = np.array([f[2] for f in found])
+            worst = float(np.max(np.abs(gaps)))
+            if not deeper and worst <= ROLL_TOL:
+                if fine or not polish:
+                    return pose, xs, True
+                fine, last = True, None  # closed: look again with the valley walk
+                continue
+            if deeper:
+                factor = np.ones(len(pivots))
+            elif last is not None:
+                base, g0, xi, c0, pred = last
+                if worst >= float(np.max(np.abs(g0))):  # no better: halve the move, retry
+                    used -= 0.5 * float(np.linalg.norm(xi))
+                    last = (base, g0, xi / 2, c0, pred / 2)
+                    pose = _twisted(base, xi / 2, L, c0)
+                    continue
+                safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
+                ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
+                factor = factor * np.clip(ratio, 0.2, 5.0)
+            c = np.mean(xs, axis=0)
+            rows = []
+            for xq, k in zip(xs, factor, strict=True):
+                n, scale = _gradient(geo.nut_gap, xq)
+                rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
+            J = np.array(rows)
+            xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
+            used += float(np.linalg.norm(xi))
+            if used > cap:
+                return pose, xs, False
+            last = (pose, gaps, xi, c, J @ xi)
+            pose = _twisted(pose, xi, L, c)
+        xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+        return pose, xs, False
+
+    def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
+        """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
+
+        A point whose path to an earlier kept one has a gap maximum below :data:`DISTINCT`
+        above the higher end (:meth:`barrier`; coincident points included) lies in the same
+        valley: it is one contact with it and is dropped (docs/design.md §33).
+        """
+        kept: list[np.ndarray] = []
+        for x in points:
+            if kept and not self.outside_basins(pose, np.atleast_2d(x), kept)[0]:
+                continue
+            kept.append(x)
+        return kept
+
+    def touching(
+        self, pose: Pose, pivots: list[np.ndarray], subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[float, np.ndarray | None]:
+        """Least exact gap [m] of the test points outside the pivots' valleys, and its point.
+
+        The point (world) is returned when that gap is ``<= 0`` and the local minimum below
+        it (:meth:`surface_min`) is itself outside every valley: a new contact.  Points are
+        examined in order of their gap, in chunks, until one qualifies or the gaps turn
+        positive beyond :data:`BASIN_CHUNKS` chunks (the last gap examined then bounds the
+        least one below).
+        """
+        x, g = self._gaps(pose, subset)
+        if not len(g):
+            return math.inf, None
+        order = np.argsort(g)
+        size = 32
+        for k in range(0, len(order), size):
+            idx = order[k : k + size]
+            mask = self.outside_basins(pose, x[idx], pivots)
+            for i in idx[mask]:
+                if g[i] > 0.0:
+                    return float(g[i]), None
+                q = self.bolt_params(pose, x[i])[0]
+                th, z, _ = self.surface_min(pose, float(q[0]), float(q[1]))
+                bottom = pose.apply(self.geo.bolt_point(th, z))[None, :]
+                if self.outside_basins(pose, bottom, pivots)[0]:
+                    return float(g[i]), x[i]
+            if g[idx[-1]] > 0.0 and k >= BASIN_CHUNKS * size:
+                return float(g[idx[-1]]), None
+        return math.inf, None
+
+    def _gaps(
+        self, pose: Pose, subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World positions ``(k, 3)`` and exact gaps ``(k,)`` of the (subset of) test points.
+
+        The last call's answer is kept: a roll's closed pose is tested next at once.
+        """
+        memo = self._gaps_memo
+        if memo is not None and memo[0] is pose and memo[1] is subset:
+            return memo[2]
+        out = self._gaps_at(pose, subset)
+        self._gaps_memo = (pose, subset, out)
+        return out
+
+    def _gaps_at(
+        self, pose: Pose, subset: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        bp, npts = self._bolt_points, self._nut_inner
+        if subset is not None:
+            bp, npts = bp[subset[0]], npts[subset[1]]
+        vb = pose.apply(bp)
+        gb = self.geo.nut_gap(vb)
+        gn = self.geo.bolt_gap(pose.inverse(npts))
+        return np.vstack([vb, npts]).reshape(-1, 3), np.concatenate([gb, gn])
+
+    def roll_until_contact(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        axis_of: Callable[[Pose, list[np.ndarray]], tuple[np.ndarray, np.ndarray]],
+        limit: float,
+        stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
+    ) -> Turn:
+        """Turn the bolt about its rolling pivots until a new contact appears.
+
+        ``axis_of(pose, pivots) -> (centre, unit axis)`` gives the rotation axis at a pose
+        (the sense is kept continuous); after each increment the pivots roll
+        (:meth:`roll`) and the axis moves with them.  A new contact is a test point with
+        gap ``<= 0`` outside the pivots' valleys (:meth:`touching`); the increment that
+        meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
+        angle from a pose at which the rotation stops anyway (the centre of mass's lowest
+        point); ``limit``: the largest total angle [rad].
+
+        Two pivots whose valleys merge after an increment (:meth:`merged`) are an overshoot
+        first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
+        the contacts of the end pose merge, the rotation ends ``"merged"`` with the distinct
+        pivots left (docs/design.md §33).
+        """
+        geo = self.geo
+        pose, pivots, ok = self.roll(pose, pivots)
+        if not ok:
+            why = "the pivots could not be brought into contact at the start of the rotation"
+            return Turn(0.0, pose, pivots, None, "failed", [pose], why)
+        kept = self.merged(pose, pivots)
+        if len(kept) < len(pivots):
+            return Turn(0.0, pose, kept, None, "merged", [pose])
+        centre, axis = axis_of(pose, pivots)
+        reach = float(np.max(np.linalg.norm(pose.apply(self.bolt.vertices) - centre, axis=1)))
+        reach += geo.pitch
+        coarse = geo.pitch / 40 / reach  # no feature is thinner than P/40 of motion
+        window, slack = geo.pitch / 4 / reach, geo.pitch / 40
+        cb = pose.inverse(pivots[0])
+        ref: dict = {}
+
+        def recull(phi: float, at: Pose) -> None:
+            c = at.apply(cb)
+            rb = np.linalg.norm(at.apply(self._bolt_points) - c, axis=1)
+            rn = np.linalg.norm(self._nut_inner - c, axis=1)
+            ref.update(
+                phi=phi, c=c, sub=self.candidates(at, rb * window + slack, rn * window + slack)
+            )
+
+        def test(phi: float, at: Pose, piv: list[np.ndarray]) -> tuple[float, np.ndarray | None]:
+            if phi - ref["phi"] > window or np.linalg.norm(at.apply(cb) - ref["c"]) > slack:
+                recull(phi, at)
+            return self.touching(at, piv, ref["sub"])
+
+        def advance(state: tuple, step: float) -> tuple | None:
+            """The state turned by ``step`` and rolled, or ``None`` (the roll failed)."""
+            at, piv, c0, a0 = state[:4]
+            moved, piv2, ok = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
+            if not ok:
+                return None
+            if len(self.merged(moved, piv2)) < len(piv2):  # no axis through merged pivots
+                return moved, piv2, c0, a0, True
+            c1, a1 = axis_of(moved, piv2)
+            return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1), False
+
+        def failed(state: tuple, phi: float, step: float) -> Turn:
+            why = (
+                f"the pivots could not be kept within {ROLL_TOL:.0e} m of contact by twist "
+                f"corrections of at most {ROLL_CAP:g} P per increment (after {phi:.4g} rad, "
+                f"increments down to {step:.1e} rad)"
+            )
+            return Turn(phi, state[0], state[1], None, "failed", poses, why)
+
+        def merges(trial: tuple | None) -> bool:
+            return trial is not None and trial[4]
+
+        def end_turn(angle: float, at: Pose, piv: list[np.ndarray], point, end: str) -> Turn:
+            """The turn's end, or ``"merged"`` when its contacts merged at the end pose."""
+            every = [*piv] if point is None else [*piv, point]
+            kept = self.merged(at, every)
+            if len(kept) < len(every):
+                return Turn(angle, at, kept, None, "merged", poses)
+            return Turn(angle, at, piv, point, end, poses)
+
+        def settle(state: tuple) -> tuple[Pose, list[np.ndarray]]:
+            """The end pose with its pivots closed on the valley walk (or as it was)."""
+            at, piv, ok = self.roll(state[0], state[1], ref["sub"], polish=True)
+            return (at, piv) if ok else (state[0], state[1])
+
+        state = (pose, pivots, centre, axis, False)
+        recull(0.0, pose)
+        phi = 0.0
+        poses = [pose]
+        g, point = test(phi, pose, pivots)
+        if point is not None:
+            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"], polish=True)
+            if not ok:
+                at, piv = pose, [*pivots, point]
+            poses[:] = [at]
+            return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
+        while phi < limit - 1e-15:
+            step = min(max(0.5 * g / reach, coarse), limit - phi)
+            stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
+            ending = stop <= step
+            step = min(step, stop)
+            trial = advance(state, step)
+            # a smaller increment rolls less (and a merge may be an overshoot)
+            while (trial is None or merges(trial)) and step > ROLL_MIN_STEP:
+                step, ending = 0.5 * step, False
+                trial = advance(state, step)
+            if trial is None:
+                return failed(state, phi, step)
+            if merges(trial):
+                poses.append(trial[0])
+                kept = self.merged(trial[0], trial[1])
+                return Turn(phi + step, trial[0], kept, None, "merged", poses)
+            g_t, point = test(phi + step, trial[0], trial[1])
+            if point is not None:
+                lo, hi, hit = 0.0, step, (trial, point)
+                while hi - lo > ANGLE_TOL:
+                    mid = 0.5 * (lo + hi)
+                    t_mid = advance(state, mid)
+                    if t_mid is None:
+                        return failed(state, phi, mid)
+                    if merges(t_mid):
+                        poses.append(t_mid[0])
+                        kept = self.merged(t_mid[0], t_mid[1])
+                        return Turn(phi + mid, t_mid[0], kept, None, "merged", poses)
+                    _, p_m = test(phi + mid, t_mid[0], t_mid[1])
+                    if p_m is not None:
+                        hi, hit = mid, (t_mid, p_m)
+                    else:
+                        lo = mid
+                # the vertex test sees the new valley late: close it with the pivots
+                # (if that fails the bisected pose stands; the depth check decides)
+                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"], polish=True)
+                if not ok:
+                    at, piv = hit[0][0], [*hit[0][1], hit[1]]
+                poses.append(at)
+                return end_turn(phi + hi, at, piv[:-1], piv[-1], "contact")
+            state, phi, g = trial, phi + step, g_t
+            poses.append(state[0])
+            if ending:
+                return end_turn(phi, *settle(state), None, "stop")
+        return end_turn(phi, *settle(state), None, "limit")
+
+
+def _valley_step(
+    fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    r0: float,
+    theta: float,
+    z: float,
+    best: float,
+    z_range: tuple[float, float],
+) -> tuple[float, float, float] | None:
+    """One step along a kink valley of ``fn(θ, z)`` from ``(theta, z)``, or ``None``.
+
+    On a kink (the V of an edge against a face) the valley may run between every pattern
+    direction, so a pattern search stalls above its bottom.  Here each step ``h u_k``
+    (twelve directions ``u_k`` in the ``(r θ, z)`` plane, ``h`` from ``P/64``-like
+    ``VALLEY_H0`` down to ``VALLEY_H1``) is followed by a golden-section minimum across it,
+    over ``±h`` along ``u_k⊥``: the V's bottom whatever the valley's direction within 45°.
+    Returns the best such point ``(θ, z, value)`` if it lies below ``best``.
+    """
+    ang = np.arange(12) * (math.pi / 6)
+    n_h = max(1, math.ceil(math.log2(VALLEY_H0 / VALLEY_H1)))
+    h = VALLEY_H0 * 0.5 ** np.arange(n_h)
+    u = np.column_stack([np.cos(ang), np.sin(ang)])
+    base = (u[:, None, :] * h[None, :, None]).reshape(-1, 2)
+    perp = np.repeat(np.column_stack([-u[:, 1], u[:, 0]]), n_h, axis=0)
+    half = np.tile(h, len(ang))
+    gr = (math.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = -half.copy(), half.copy()
+
+    def at(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = r0 * theta + base[:, 0] + w * perp[:, 0]
+        zz = np.clip(z + base[:, 1] + w * perp[:, 1], *z_range)
+        return s / r0, zz
+
+    for _ in range(VALLEY_GOLDEN):
+        c = hi - gr * (hi - lo)
+        d = lo + gr * (hi - lo)
+        left = fn(*at(c)) < fn(*at(d))
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+    ths, zs = at(0.5 * (lo + hi))
+    values = fn(ths, zs)
+    i = int(np.argmin(values))
+    if not values[i] < best:
+        return None
+    return float(ths[i]), float(zs[i]), float(values[i])
+
+
+def _twisted(pose: Pose, xi: np.ndarray, length: float, centre: np.ndarray) -> Pose:
+    """The pose moved by the twist ``ξ = (v, L ω)`` about ``c``: ``x -> Q(ω)(x - c) + c + v``."""
+    w = np.asarray(xi[3:]) / length
+    angle = float(np.linalg.norm(w))
+    moved = pose if angle == 0.0 else pose.rotated(centre, w / angle, angle)
+    return Pose(moved.R, moved.t + np.asarray(xi[:3]))
 
 
 def _axis_distance(
