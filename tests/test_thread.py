@@ -903,7 +903,7 @@ def _two_point(rolling):
 
 def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monkeypatch):
     """A start whose contacts are deeper than ``DEPTH_TOL · P`` (here: a tolerance made
-    tiny) or whose pivots cannot be kept in contact within the correction cap is
+    negative, since the rolled contacts close to 1e-16 m) or whose pivots cannot be kept in contact within the correction cap is
     ``search_failed`` with its reason, in the result, the headline and the Solution.
     """
     from forcedist.thread import analysis, search
@@ -913,7 +913,7 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert ok.state == "unstable_two_point" and ok.failure == ""
     assert max(c.depth for c in ok.contacts) <= search.DEPTH_TOL * GEO.pitch
-    monkeypatch.setattr(analysis, "DEPTH_TOL", 1e-12)
+    monkeypatch.setattr(analysis, "DEPTH_TOL", -1e-6)
     deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert deep.state == "search_failed" and "refused" in deep.failure
     sol = solution_of(deep, p.mu, 0.0)

@@ -79,6 +79,20 @@ VALLEY_GOLDEN = 48
 VALLEY_ITER = 60
 """Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
+SIDE_H0 = 1.0 / 256.0
+"""First step [pitches] of a pivot's nut-side minimum search (:meth:`Searcher.roll`)."""
+SIDE_NEAR = 1.0 / 16.0
+"""A nut-side minimum farther than this [pitches] from the bolt-side one is another contact."""
+SIDE_SWITCHES = 3
+"""Most side changes of one pivot in one :meth:`Searcher.roll`."""
+SIDE_EDGE_TOL = 1e-8
+"""Distance [m] from a kink of a solid's surface within which a pivot lies on its edge."""
+FD_AFTER = 3
+"""Failed halvings in a row after which :meth:`Searcher.roll` takes its slopes by differences."""
+FD_STEP = 1e-8
+"""Twist step [m] of those differences (:meth:`Searcher._numeric_rows`)."""
+FD_H0 = 1.0 / 4096.0
+"""First step [pitches] of the minimum searches re-found for them."""
 """Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
 PIVOTS = ("fixed", "roll")
 """How the rotations treat their pivots: fixed (the default: new contacts beyond
@@ -793,42 +807,64 @@ class Searcher:
 
         Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
         lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
-        descends again from there.  The bolt is then moved by the least-norm twist
-        ``ξ = (v, L ω)`` that closes every pivot's gap ``g_j`` to first order,
-        ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``: the unit
-        gradient of ``nut_gap`` at the pivot ``x_j`` and its norm; ``c`` the pivots' mean;
-        ``L`` the bolt's half-diagonal; :func:`_twisted`).
-        ``k_j`` is the secant factor of the previous move (the slope the gap showed over the
-        slope predicted: at an edge on an edge the one-sided gradient is not the slope); a
-        move that does not reduce the largest ``|g_j|`` is halved and retried.  It stops
+        descends again from there.  Its gap ``g_j`` is the exact separation on the side
+        that owns the contact: a pivot whose nearby minimum of :meth:`nut_surface_gap` lies
+        on a nut edge while the bolt point is on a bolt face (a nut edge on a bolt face, a
+        kink of the bolt-side gap) is tracked on the nut surface, the rest on the bolt
+        surface; once closed, a side whose minimum lies deeper (over its gradient norm)
+        than the tracked one's takes over (at most :data:`SIDE_SWITCHES` times).  The bolt
+        is then moved by the least-norm twist ``ξ = (v, L ω)`` that closes every ``g_j`` to
+        first order, ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``:
+        the unit gradient, out of the other solid, of the side's gap function at the pivot
+        ``x_j`` and its norm; ``c`` the pivots' mean; ``L`` the bolt's half-diagonal;
+        :func:`_twisted`).  ``k_j`` is the secant factor of the previous move (the slope the
+        gap showed over the slope predicted); a move that does not reduce the largest
+        ``|g_j|`` is halved and retried, and after :data:`FD_AFTER` such halvings in a row
+        (at an edge across an edge the one-sided gradient is not the slope) the rows are
+        taken by differences of the re-found minima (:meth:`_numeric_rows`).  It stops
         when every ``|g_j| <= ROLL_TOL`` and no point of a valley lies lower.  ``subset``:
         the test points (:meth:`candidates`).  ``polish`` (a state's final pose): once
         closed, the minima are re-found with the kink-valley walk (:meth:`surface_min`) and
         the gaps closed again with them.
 
-        Returns ``(pose, pivots (world), ok)``; ``ok`` is ``False`` when the gaps could not
-        be closed within :data:`ROLL_ITER` moves whose lengths ``|ξ|`` sum to at most
-        ``ROLL_CAP · P`` (docs/design.md §33).
+        Returns ``(pose, pivots (world: the bolt or nut surface point), ok)``; ``ok`` is
+        ``False`` when the gaps could not be closed within :data:`ROLL_ITER` moves whose
+        lengths ``|ξ|`` sum to at most ``ROLL_CAP · P`` (docs/design.md §33).
         """
         geo = self.geo
         cap = ROLL_CAP * geo.pitch
         L = math.hypot(geo.length, geo.size.d / 2)
         params = [self.bolt_params(pose, p)[0] for p in pivots]
+        nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in pivots]
+        nut_side = np.zeros(len(pivots), dtype=bool)  # the pivot lies on a nut edge
+        switches = np.zeros(len(pivots), dtype=int)
         used = 0.0
+        halved, numeric = 0, False  # failed halvings in a row; slopes by differences
         factor = np.ones(len(pivots))
         fine = False  # the minima found with the kink-valley walk
         # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
         last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         for it in range(ROLL_ITER):
-            found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=fine) for q in params]
-            deeper = False
+            walk = fine or numeric  # the kink-valley walk: a state's end, or slopes by differences
+            found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=walk) for q in params]
+            nfound = [
+                self.surface_min(pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk)
+                if nut_side[j]
+                else None
+                for j, q in enumerate(nparams)
+            ]
+            tracked = [
+                nf[2] if nf is not None else f[2] for f, nf in zip(found, nfound, strict=True)
+            ]
+            deeper = switched = False
             # the valleys' test points: at the first move and once closed (in between the
             # moves are corrections of at most ROLL_CAP P and the pivots stay in them)
-            if it == 0 or max(abs(f[2]) for f in found) <= ROLL_TOL:
+            check = it == 0 or max(abs(t) for t in tracked) <= ROLL_TOL
+            if check:
                 x, g = self._gaps(pose, subset)
                 for j, f in enumerate(found):
                     pivot = pose.apply(geo.bolt_point(f[0], f[1]))
-                    low = np.flatnonzero(g < f[2] - ROLL_TOL)
+                    low = np.flatnonzero(g < tracked[j] - ROLL_TOL)
                     low = low[np.argsort(g[low])][:256]
                     if not len(low):
                         continue
@@ -836,43 +872,152 @@ class Searcher:
                     if inside.any():
                         q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
                         again = self.surface_min(pose, float(q[0]), float(q[1]))
-                        if again[2] < f[2] - ROLL_TOL:
+                        if again[2] < tracked[j] - ROLL_TOL:
                             found[j], deeper = again, True
+                            nut_side[j], nfound[j] = False, None
+                            tracked[j] = again[2]
+                # the two-sided separation: a nut edge on a bolt face is a kink of the
+                # bolt-side gap and a minimum of the nut-side one; each pivot is tracked on
+                # the side whose minimum near it is the deeper (docs/design.md §33)
+                for j, f in enumerate(found):
+                    if switches[j] >= SIDE_SWITCHES:
+                        continue
+                    xb = pose.apply(geo.bolt_point(f[0], f[1]))
+                    if it == 0 and not nut_side[j]:  # by the features: a nut edge on a bolt face
+                        q = np.array([math.atan2(xb[1], xb[0]), xb[2]])
+                        nf = self.surface_min(
+                            pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk
+                        )
+                        y = geo.nut_point(float(nf[0]), float(nf[1]))
+                        near = float(np.linalg.norm(y - xb)) <= SIDE_NEAR * geo.pitch
+                        b_edge = geo.bolt_feature(pose.inverse(xb), SIDE_EDGE_TOL)[1]
+                        n_edge = geo.nut_feature(y, SIDE_EDGE_TOL)[1]
+                        if near and n_edge and not b_edge:
+                            nparams[j], nfound[j], nut_side[j] = np.array(nf[:2]), nf, True
+                            tracked[j] = nf[2]
+                        continue
+                    if nut_side[j]:
+                        nf = nfound[j]
+                        y = geo.nut_point(float(nf[0]), float(nf[1]))
+                        flip = _depth_b(geo, xb, f[2]) < _depth_n(geo, pose, y, nf[2]) - ROLL_TOL
+                    else:
+                        q = np.array([math.atan2(xb[1], xb[0]), xb[2]])
+                        nf = self.surface_min(
+                            pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk
+                        )
+                        y = geo.nut_point(float(nf[0]), float(nf[1]))
+                        near = float(np.linalg.norm(y - xb)) <= SIDE_NEAR * geo.pitch
+                        flip = near and (
+                            _depth_n(geo, pose, y, nf[2]) < _depth_b(geo, xb, f[2]) - ROLL_TOL
+                        )
+                        if flip:
+                            nparams[j], nfound[j] = np.array(nf[:2]), nf
+                    if flip:
+                        nut_side[j] = not nut_side[j]
+                        switches[j] += 1
+                        switched = True
+                        tracked[j] = nfound[j][2] if nut_side[j] else f[2]
             params = [np.array(f[:2]) for f in found]
-            xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
-            gaps = np.array([f[2] for f in found])
+            for j, nf in enumerate(nfound):
+                if nf is not None:
+                    nparams[j] = np.array(nf[:2])
+            xs = [
+                geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
+                if nut_side[j]
+                else pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+                for j, q in enumerate(params)
+            ]
+            gaps = np.array(tracked)
             worst = float(np.max(np.abs(gaps)))
-            if not deeper and worst <= ROLL_TOL:
+            if not deeper and not switched and worst <= ROLL_TOL:
                 if fine or not polish:
                     return pose, xs, True
                 fine, last = True, None  # closed: look again with the valley walk
                 continue
-            if deeper:
-                factor = np.ones(len(pivots))
+            if deeper or switched:
+                factor, last = np.ones(len(pivots)), None
             elif last is not None:
                 base, g0, xi, c0, pred = last
                 if worst >= float(np.max(np.abs(g0))):  # no better: halve the move, retry
                     used -= 0.5 * float(np.linalg.norm(xi))
+                    halved += 1
+                    if halved >= FD_AFTER and not numeric:
+                        # the one-sided gradients mislead (an edge across an edge): from
+                        # the base, take the slopes by differences of the re-found minima
+                        numeric, halved, last, pose = True, 0, None, base
+                        continue
                     last = (base, g0, xi / 2, c0, pred / 2)
                     pose = _twisted(base, xi / 2, L, c0)
                     continue
+                halved = 0
                 safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
                 ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
                 factor = factor * np.clip(ratio, 0.2, 5.0)
             c = np.mean(xs, axis=0)
+            if numeric:
+                J = self._numeric_rows(pose, params, nparams, nut_side, c, L, walk)
+                factor = np.ones(len(pivots))
             rows = []
-            for xq, k in zip(xs, factor, strict=True):
-                n, scale = _gradient(geo.nut_gap, xq)
+            for j, (xq, k) in enumerate(zip(xs, factor, strict=True)):
+                if numeric:
+                    break
+                if nut_side[j]:  # the bolt's gap at the nut point: -s m · (motion there)
+                    m, scale = _gradient(geo.bolt_gap, pose.inverse(xq))
+                    n = -(pose.R @ m)
+                else:
+                    n, scale = _gradient(geo.nut_gap, xq)
                 rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
-            J = np.array(rows)
+            if not numeric:
+                J = np.array(rows)
             xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
             used += float(np.linalg.norm(xi))
             if used > cap:
                 return pose, xs, False
             last = (pose, gaps, xi, c, J @ xi)
             pose = _twisted(pose, xi, L, c)
-        xs = [pose.apply(geo.bolt_point(float(q[0]), float(q[1]))) for q in params]
+        xs = [
+            geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
+            if nut_side[j]
+            else pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+            for j, q in enumerate(params)
+        ]
         return pose, xs, False
+
+    def _numeric_rows(
+        self,
+        pose: Pose,
+        params: list[np.ndarray],
+        nparams: list[np.ndarray],
+        nut_side: np.ndarray,
+        centre: np.ndarray,
+        length: float,
+        polish: bool,
+    ) -> np.ndarray:
+        """The twist Jacobian ``(k, 6)`` of the pivots' gaps by forward differences.
+
+        Each pivot's minimum (on its side: :meth:`surface_min`, from its parameters, first
+        step ``FD_H0 · P``) is re-found at the pose moved by each unit twist of ``FD_STEP``
+        [m] (``ξ = (v, L ω)`` about ``centre``); the differences over the step are the
+        rows.  Used when the one-sided gradients mislead (docs/design.md §33).
+        """
+        h0 = FD_H0 * self.geo.pitch
+
+        def gaps(at: Pose) -> np.ndarray:
+            out = []
+            for j, q in enumerate(params):
+                if nut_side[j]:
+                    q = nparams[j]
+                f = self.surface_min(at, float(q[0]), float(q[1]), h0, bool(nut_side[j]), polish)
+                out.append(f[2])
+            return np.array(out)
+
+        g0 = gaps(pose)
+        cols = []
+        for k in range(6):
+            e = np.zeros(6)
+            e[k] = FD_STEP
+            cols.append((gaps(_twisted(pose, e, length, centre)) - g0) / FD_STEP)
+        return np.column_stack(cols)
 
     def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
         """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
@@ -1133,6 +1278,16 @@ def _valley_step(
     if not values[i] < best:
         return None
     return float(ths[i]), float(zs[i]), float(values[i])
+
+
+def _depth_b(geo: ThreadGeometry, x: np.ndarray, gap: float) -> float:
+    """Bolt-side gap ``nut_gap`` [m] at the world point ``x`` over its gradient norm."""
+    return gap / _gradient(geo.nut_gap, x)[1]
+
+
+def _depth_n(geo: ThreadGeometry, pose: Pose, y: np.ndarray, gap: float) -> float:
+    """Nut-side gap ``bolt_gap`` [m] at the nut point ``y`` over its gradient norm."""
+    return gap / _gradient(geo.bolt_gap, pose.inverse(y))[1]
 
 
 def _twisted(pose: Pose, xi: np.ndarray, length: float, centre: np.ndarray) -> Pose:
