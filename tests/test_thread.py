@@ -903,8 +903,9 @@ def _two_point(rolling):
 
 def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monkeypatch):
     """A start whose contacts are deeper than ``DEPTH_TOL · P`` (here: a tolerance made
-    negative, since the rolled contacts close to 1e-16 m) or whose pivots cannot be kept in contact within the correction cap is
-    ``search_failed`` with its reason, in the result, the headline and the Solution.
+    negative, since the rolled contacts close to 1e-16 m) or whose pivots cannot be kept in
+    contact within the correction cap is ``search_failed`` with its reason, in the result,
+    the headline and the Solution.
     """
     from forcedist.thread import analysis, search
     from forcedist.thread.answer import solution_of
@@ -1010,8 +1011,8 @@ def test_contacts_in_one_valley_are_refused(rolling):
 def test_rolling_search_on_seeded_deep_starts(rolling):
     """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
     distinct contacts within ``DEPTH_TOL · P`` or is refused; several really merge pivots.
-    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), seed 10 refused (a
-    contact 5.1 nm deep), the rest stable three-point.
+    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), all stable three-point
+    (every depth within 0.45 nm).
     """
     merged = 0
     for seed in range(16):

@@ -79,6 +79,7 @@ VALLEY_GOLDEN = 48
 VALLEY_ITER = 60
 """Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
+"""Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
 SIDE_H0 = 1.0 / 256.0
 """First step [pitches] of a pivot's nut-side minimum search (:meth:`Searcher.roll`)."""
 SIDE_NEAR = 1.0 / 16.0
@@ -91,9 +92,6 @@ FD_AFTER = 3
 """Failed halvings in a row after which :meth:`Searcher.roll` takes its slopes by differences."""
 FD_STEP = 1e-8
 """Twist step [m] of those differences (:meth:`Searcher._numeric_rows`)."""
-FD_H0 = 1.0 / 4096.0
-"""First step [pitches] of the minimum searches re-found for them."""
-"""Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
 PIVOTS = ("fixed", "roll")
 """How the rotations treat their pivots: fixed (the default: new contacts beyond
 ``EXCLUDE · P``) or rolling (opt-in: new contacts are distinct local minima of the exact
@@ -847,7 +845,7 @@ class Searcher:
         for it in range(ROLL_ITER):
             walk = fine or numeric  # the kink-valley walk: a state's end, or slopes by differences
             found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=walk) for q in params]
-            nfound = [
+            nfound: list[tuple[float, float, float] | None] = [
                 self.surface_min(pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk)
                 if nut_side[j]
                 else None
@@ -896,10 +894,10 @@ class Searcher:
                             nparams[j], nfound[j], nut_side[j] = np.array(nf[:2]), nf, True
                             tracked[j] = nf[2]
                         continue
-                    if nut_side[j]:
-                        nf = nfound[j]
-                        y = geo.nut_point(float(nf[0]), float(nf[1]))
-                        flip = _depth_b(geo, xb, f[2]) < _depth_n(geo, pose, y, nf[2]) - ROLL_TOL
+                    held = nfound[j]
+                    if held is not None:  # on the nut side
+                        y = geo.nut_point(float(held[0]), float(held[1]))
+                        flip = _depth_b(geo, xb, f[2]) < _depth_n(geo, pose, y, held[2]) - ROLL_TOL
                     else:
                         q = np.array([math.atan2(xb[1], xb[0]), xb[2]])
                         nf = self.surface_min(
@@ -910,17 +908,18 @@ class Searcher:
                         flip = near and (
                             _depth_n(geo, pose, y, nf[2]) < _depth_b(geo, xb, f[2]) - ROLL_TOL
                         )
-                        if flip:
-                            nparams[j], nfound[j] = np.array(nf[:2]), nf
                     if flip:
                         nut_side[j] = not nut_side[j]
                         switches[j] += 1
                         switched = True
-                        tracked[j] = nfound[j][2] if nut_side[j] else f[2]
+                        if nut_side[j]:
+                            nparams[j], nfound[j], tracked[j] = np.array(nf[:2]), nf, nf[2]
+                        else:
+                            nfound[j], tracked[j] = None, f[2]
             params = [np.array(f[:2]) for f in found]
-            for j, nf in enumerate(nfound):
-                if nf is not None:
-                    nparams[j] = np.array(nf[:2])
+            for j, got in enumerate(nfound):
+                if got is not None:
+                    nparams[j] = np.array(got[:2])
             xs = [
                 geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
                 if nut_side[j]
@@ -971,6 +970,10 @@ class Searcher:
                 J = np.array(rows)
             xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
             used += float(np.linalg.norm(xi))
+            if used > cap and not numeric:  # a near-singular one-sided model: differences
+                used -= float(np.linalg.norm(xi))
+                numeric, halved, last = True, 0, None
+                continue
             if used > cap:
                 return pose, xs, False
             last = (pose, gaps, xi, c, J @ xi)
@@ -995,19 +998,21 @@ class Searcher:
     ) -> np.ndarray:
         """The twist Jacobian ``(k, 6)`` of the pivots' gaps by forward differences.
 
-        Each pivot's minimum (on its side: :meth:`surface_min`, from its parameters, first
-        step ``FD_H0 · P``) is re-found at the pose moved by each unit twist of ``FD_STEP``
+        Each pivot's minimum (on its side, as :meth:`roll` finds it: :meth:`surface_min`
+        from its parameters) is re-found at the pose moved by each unit twist of ``FD_STEP``
         [m] (``ξ = (v, L ω)`` about ``centre``); the differences over the step are the
         rows.  Used when the one-sided gradients mislead (docs/design.md §33).
         """
-        h0 = FD_H0 * self.geo.pitch
+        h_nut = SIDE_H0 * self.geo.pitch
 
         def gaps(at: Pose) -> np.ndarray:
             out = []
             for j, q in enumerate(params):
                 if nut_side[j]:
-                    q = nparams[j]
-                f = self.surface_min(at, float(q[0]), float(q[1]), h0, bool(nut_side[j]), polish)
+                    n0, n1 = float(nparams[j][0]), float(nparams[j][1])
+                    f = self.surface_min(at, n0, n1, h_nut, True, polish)
+                else:
+                    f = self.surface_min(at, float(q[0]), float(q[1]), polish=polish)
                 out.append(f[2])
             return np.array(out)
 
