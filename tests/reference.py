@@ -793,7 +793,10 @@ class Reference:
 
         # feasible for a large enough mu at all?  (half-space cones)
         setter(math.pi / 2)
-        prob.solve(**SOLVER_OPTS)
+        try:
+            prob.solve(**SOLVER_OPTS)
+        except cp.error.SolverError:  # the reference's own solver failed: no verdict
+            return "error", math.nan, math.nan, None
         if prob.status == cp.INFEASIBLE or (prob.status == cp.OPTIMAL and float(t.value) < 0):
             return "infeasible", math.nan, math.nan, None
         if self._closed_margin([None] * m, [1.0] * m) >= -1e-12:
