@@ -252,13 +252,8 @@ def analyse_start(
     c2 = _contact_at(searcher, pose, [p1])
     com = pose.apply(com_b)
     # step 3: rotate about the two-contact axis
-    axis = c2.point - c1.point
-    axis = axis / float(np.linalg.norm(axis))
-    moment = float(axis @ np.cross(com - c1.point, F))
-    scale = float(np.linalg.norm(F)) * geo.pitch
-    if moment < 0:
-        axis, moment = -axis, -moment
-    if moment <= MOMENT_TOL * scale:
+    axis, level = _two_point_axis(c1, c2, com, F, geo.pitch)
+    if level:
         # dz/dφ = 0: the second derivative decides
         restoring = _curvature(com, c1.point, axis) > 0
         state = "quasi_stable_two_point" if restoring else "unstable_two_point"
@@ -375,13 +370,8 @@ def _rolling_search(
         # step 3: rotate about the two-contact axis
         c1, c2 = (refine(geo, pose, p) for p in pivots)
         com = pose.apply(com_b)
-        axis = c2.point - c1.point
-        axis = axis / float(np.linalg.norm(axis))
-        moment = float(axis @ np.cross(com - c1.point, F))
-        scale = float(np.linalg.norm(F)) * geo.pitch
-        if moment < 0:
-            axis, moment = -axis, -moment
-        if moment <= MOMENT_TOL * scale:
+        axis, level = _two_point_axis(c1, c2, com, F, geo.pitch)
+        if level:
             # dz/dφ = 0: the second derivative decides
             restoring = _curvature(com, c1.point, axis) > 0
             state = "quasi_stable_two_point" if restoring else "unstable_two_point"
@@ -505,6 +495,22 @@ def _com_path(poses: list[Pose], com_b: np.ndarray, k: int) -> list[np.ndarray]:
     if len(rest) > k:
         rest = [rest[i] for i in np.linspace(0, len(rest) - 1, k).round().astype(int)]
     return [p.apply(com_b) for p in rest]
+
+
+def _two_point_axis(
+    c1: ThreadContact, c2: ThreadContact, com: np.ndarray, F: np.ndarray, pitch: float
+) -> tuple[np.ndarray, bool]:
+    """The two-contact axis, turned the way the load turns the bolt, and whether it is level.
+
+    Level: the load's moment about it is at most ``MOMENT_TOL`` of ``|F| P``, so the second
+    derivative of the centre of mass's height decides the state (docs/design.md §33).
+    """
+    axis = c2.point - c1.point
+    axis = axis / float(np.linalg.norm(axis))
+    moment = float(axis @ np.cross(com - c1.point, F))
+    if moment < 0:
+        axis, moment = -axis, -moment
+    return axis, moment <= MOMENT_TOL * float(np.linalg.norm(F)) * pitch
 
 
 def _curvature(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:

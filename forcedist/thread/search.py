@@ -1168,6 +1168,11 @@ class Searcher:
         def merges(trial: tuple | None) -> bool:
             return trial is not None and trial[4]
 
+        def merged_turn(angle: float, trial: tuple) -> Turn:
+            """The turn ending ``"merged"`` at ``trial``'s pose, its distinct pivots kept."""
+            poses.append(trial[0])
+            return Turn(angle, trial[0], self.merged(trial[0], trial[1]), None, "merged", poses)
+
         def end_turn(angle: float, at: Pose, piv: list[np.ndarray], point, end: str) -> Turn:
             """The turn's end, or ``"merged"`` when its contacts merged at the end pose."""
             every = [*piv] if point is None else [*piv, point]
@@ -1205,9 +1210,7 @@ class Searcher:
             if trial is None:
                 return failed(state, phi, step)
             if merges(trial):
-                poses.append(trial[0])
-                kept = self.merged(trial[0], trial[1])
-                return Turn(phi + step, trial[0], kept, None, "merged", poses)
+                return merged_turn(phi + step, trial)
             g_t, point = test(phi + step, trial[0], trial[1])
             if point is not None:
                 lo, hi, hit = 0.0, step, (trial, point)
@@ -1217,9 +1220,7 @@ class Searcher:
                     if t_mid is None:
                         return failed(state, phi, mid)
                     if merges(t_mid):
-                        poses.append(t_mid[0])
-                        kept = self.merged(t_mid[0], t_mid[1])
-                        return Turn(phi + mid, t_mid[0], kept, None, "merged", poses)
+                        return merged_turn(phi + mid, t_mid)
                     _, p_m = test(phi + mid, t_mid[0], t_mid[1])
                     if p_m is not None:
                         hi, hit = mid, (t_mid, p_m)
