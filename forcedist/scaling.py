@@ -69,26 +69,44 @@ class _Entries:
     row_starts: np.ndarray
 
     @classmethod
-    def of(cls, M: sp.spmatrix) -> _Entries:
+    def of(cls, M: sp.spmatrix, symmetric: bool = False) -> _Entries:
+        """The entries of ``M``; ``symmetric``: of the matrix whose upper triangle is ``M``.
+
+        The orderings depend on the sparsity pattern only: they are kept for the last
+        patterns seen (compared entry for entry: ``indices`` and ``indptr``), so that a
+        program whose values alone changed (a persistent solver's update, a margin level)
+        costs one gather.
+        """
         C = sp.csc_matrix(M)
+        key = (C.shape, C.indices.shape[0], symmetric)
+        for kept in _PATTERNS.get(key, ()):
+            if np.array_equal(kept[0], C.indices) and np.array_equal(kept[1], C.indptr):
+                return dataclasses.replace(kept[2], values=np.abs(C.data)[kept[3]])
         cols = np.repeat(np.arange(C.shape[1]), np.diff(C.indptr))
-        return cls._make(C.indices.astype(np.int64), cols, np.abs(C.data))
+        rows = C.indices.astype(np.int64)
+        take = np.arange(C.data.shape[0])
+        if symmetric:
+            off = rows != cols
+            rows, cols = np.concatenate([rows, cols[off]]), np.concatenate([cols, rows[off]])
+            take = np.concatenate([take, take[off]])
+        order = np.lexsort((rows, cols))
+        take = take[order]
+        out = cls._make(rows[order], cols[order], np.abs(C.data)[take])
+        same = _PATTERNS.setdefault(key, [])
+        same.insert(0, (C.indices.copy(), C.indptr.copy(), out, take))
+        del same[KEPT_PATTERNS:]
+        while len(_PATTERNS) > KEPT_PATTERNS:
+            del _PATTERNS[next(iter(_PATTERNS))]
+        return out
 
     @classmethod
     def of_symmetric(cls, U: sp.spmatrix) -> _Entries:
         """Both triangles of the symmetric matrix whose upper triangle is ``U``."""
-        e = cls.of(U)
-        off = e.rows != e.cols
-        return cls._make(
-            np.concatenate([e.rows, e.cols[off]]),
-            np.concatenate([e.cols, e.rows[off]]),
-            np.concatenate([e.values, e.values[off]]),
-        )
+        return cls.of(U, symmetric=True)
 
     @classmethod
     def _make(cls, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> _Entries:
-        order = np.lexsort((rows, cols))
-        rows, cols, values = rows[order], cols[order], values[order]
+        """Entries already in column-major order (by column, then row)."""
         by_row = np.argsort(rows, kind="stable")
         ck, cs = _groups(cols)
         rk, rs = _groups(rows[by_row])
@@ -107,6 +125,11 @@ class _Entries:
         if vals.size:
             out[self.row_keys] = np.maximum.reduceat(vals[self.by_row], self.row_starts)
         return out
+
+
+KEPT_PATTERNS = 16
+"""Sparsity patterns whose entry orderings :meth:`_Entries.of` keeps."""
+_PATTERNS: dict[tuple, list[tuple]] = {}
 
 
 def _groups(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -194,3 +194,33 @@ def test_a_reduced_accuracy_answer_is_solved_again_under_the_uniform_scaling():
     assert backend.calls == 2
     assert raw.status == "optimal"
     np.testing.assert_allclose(raw.x, ref.x, atol=1e-6 * np.abs(ref.x).max())
+
+
+def test_kept_entry_orderings_equal_a_fresh_build():
+    """A pattern seen before (values changed, or the pattern edited in place) gives the
+    entries a fresh build gives: the kept orderings are matched entry for entry.
+    """
+    import scipy.sparse as sp
+
+    from forcedist import scaling as sc
+
+    rng = np.random.default_rng(3)
+    M = sp.random(40, 30, density=0.2, format="csc", random_state=4)
+    for symmetric in (False, True):
+        sc._PATTERNS.clear()
+        sc._Entries.of(M, symmetric)  # kept
+        N = M.copy()
+        N.data = rng.normal(size=N.data.shape)
+        got = sc._Entries.of(N, symmetric)  # from the kept orderings
+        sc._PATTERNS.clear()
+        want = sc._Entries.of(N, symmetric)
+        for f in ("rows", "cols", "values", "col_keys", "col_starts", "by_row", "row_keys"):
+            np.testing.assert_array_equal(getattr(got, f), getattr(want, f))
+        # the same arrays edited in place: another pattern, not the kept one
+        sc._Entries.of(N, symmetric)
+        N.indices[:] = N.indices[::-1].copy()
+        got = sc._Entries.of(N, symmetric)
+        sc._PATTERNS.clear()
+        want = sc._Entries.of(N, symmetric)
+        np.testing.assert_array_equal(got.rows, want.rows)
+        np.testing.assert_array_equal(got.values, want.values)
