@@ -473,7 +473,9 @@ def test_highs_banner_stays_off_json_stdout():
     assert run.returncode == 0, run.stderr
     assert run.stdout.startswith("{")
     assert json.loads(run.stdout)["solver"] == "cvxpy:HIGHS"
-    assert "HiGHS" in run.stderr  # the banner went to stderr
+    # HiGHS's banner ("Running HiGHS ..."), where its version prints one (highspy 1.16.0
+    # does, 1.16.1 does not), goes to stderr, never into the JSON on stdout
+    assert "Running HiGHS" not in run.stdout
 
 
 # ----- solver and option mismatches --------------------------------------------------------
