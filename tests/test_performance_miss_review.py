@@ -18,6 +18,7 @@ import pytest
 from conftest import ci_examples, random_problem
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_performance_miss import _general
 
 import forcedist as fd
 import forcedist.backends.base as base
@@ -132,13 +133,6 @@ def test_quick_gate_at_its_own_acceptance_edge_never_passes_what_the_gate_refuse
 
 
 # ----- the polish kernel against the general polish ------------------------------------------
-def _general(program, x, z):
-    of = pm.PolishKernel.of
-    pm.PolishKernel.of = staticmethod(lambda p: None)  # type: ignore[method-assign]
-    try:
-        return pm.polish(program, x, z)
-    finally:
-        pm.PolishKernel.of = of  # type: ignore[method-assign]
 
 
 def _kkt_residual(program, x, z) -> float:
