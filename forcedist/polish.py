@@ -38,8 +38,26 @@ ACCEPT_TOL = 1e-9
 """Slack a refined point may leave on an inactive constraint or a multiplier on its
 dual cone (scaled units)."""
 
+GAP_RTOL = 1e-7
+"""Complementarity ``Σ |s_k·z_k|`` over the cone blocks a refined point may leave, as a
+fraction of ``xᵀPx``.  With stationarity and the held rows met (Newton), it is the
+duality gap less the equality residual's part, so the objective is within
+``GAP_RTOL xᵀPx`` of the optimum.  Residual tests alone do not bound it: a nearly closed
+pyramid (μ = 1e-6) held at its facets meets them within 1e-10 with its normal force still
+free, 9e-5 of ``xᵀPx`` (1.7e-4 of the value) from the optimum.  Points Newton leaves at
+its round-off floor (residuals near 1e-9, multipliers of hundreds) measure up to 1.2e-8
+(docs/design.md §15)."""
+
 OBJECTIVE_SLACK = 1e-6
 """How much higher (relative) than the solver's own objective a refined point may be."""
+
+APEX_RATIO = 1e-3
+"""A second-order cone whose slack is small is held at its apex only when its dual is
+interior, ``λ_min(z) >= APEX_RATIO λ_max(z)`` (eigenvalues ``z_0 ∓ ||z_1:||``); with
+its dual on the boundary too it is on its boundary.  On the central path an apex cone
+has ``s ≈ μ z⁻¹`` with ``z`` interior, a boundary cone both ``s`` and ``z`` on their
+boundaries; a nearly closed cone (μ = 1e-6) carrying a load has a small slack because its
+rows are, and only the dual's shape tells it from an unloaded one."""
 
 MAX_NEWTON = 8
 
@@ -137,14 +155,15 @@ def _active(
 
     Per cone: a zero cone is held; a non-negative row is held when its slack is at most
     ``max(z, ACTIVE_TOL)``; a second-order cone is free when its dual is below
-    ``ACTIVE_TOL`` (and its slack larger), held at its apex when its slack is, else on
-    its boundary.
+    ``ACTIVE_TOL`` (and its slack larger), held at its apex when its slack is and its
+    dual is interior (:data:`APEX_RATIO`), else on its boundary.
     """
     nn = cones.nonneg
     held = [cones.zero, nn[s[nn] <= np.maximum(z[nn], ACTIVE_TOL)]]
     sn, zn = cones.norms(s), cones.norms(z)
+    z0, zt = z[cones.soc_start], cones.tail_norms(z)
     free = (zn <= ACTIVE_TOL) & (sn > zn)
-    apex = ~free & (sn <= ACTIVE_TOL) & (zn >= sn)
+    apex = ~free & (sn <= ACTIVE_TOL) & (zn >= sn) & (z0 - zt >= APEX_RATIO * (z0 + zt))
     boundary = ~free & ~apex
     if apex.any():
         held.append(cones.soc_rows[apex[cones.soc_seg]])
@@ -503,16 +522,46 @@ def _kkt_point(
 
     P_d = _dense(program)[1] if isinstance(A, np.ndarray) else None
 
-    def objective(v: np.ndarray) -> float:
+    def quad(v: np.ndarray) -> float:
         if P_d is not None:  # (the small program's cached dense P: no sparse products)
-            return 0.5 * float(v @ (P_d @ v)) + float(program.q @ v)
-        return 0.5 * quad_form_upper(program.P, v) + float(program.q @ v)
+            return float(v @ (P_d @ v))
+        return quad_form_upper(program.P, v)
+
+    def objective(v: np.ndarray) -> float:
+        return 0.5 * quad(v) + float(program.q @ v)
+
+    if not _complementary(s, z, nn, cones.soc_rows, cones.soc_seg, quad(x)):
+        return False
 
     # a KKT point of a convex program is its minimiser; the objective test only guards
     # against a gross mistake (the solver's own point may be infeasible by its tolerance
     # and so a little lower)
     before = objective(x0)
     return objective(x) <= before + OBJECTIVE_SLACK * max(1.0, abs(before))
+
+
+def _complementary(
+    s: np.ndarray,
+    z: np.ndarray,
+    nonneg: np.ndarray,
+    soc_rows: np.ndarray,
+    soc_seg: np.ndarray,
+    xPx: float,
+) -> bool:
+    """Whether the complementarity is within :data:`GAP_RTOL` of ``xᵀPx``.
+
+    ``Σ |s_k·z_k|`` over the non-negative rows and the second-order cones (``soc_seg``:
+    the cone of each row of ``soc_rows``).
+
+    Linear objectives (``xᵀPx = 0``: the level phases of sequential objectives, whose
+    minimiser is not unique) are not tested: there the polish only restores feasibility.
+    """
+    if xPx <= 0.0:
+        return True
+    comp = float(np.abs(s[nonneg] * z[nonneg]).sum())
+    if soc_rows.size:
+        comp += float(np.abs(np.bincount(soc_seg, weights=s[soc_rows] * z[soc_rows])).sum())
+    return comp <= GAP_RTOL * xPx
 
 
 # ----- the small dense kernel ---------------------------------------------------------------
@@ -571,6 +620,7 @@ class PolishKernel:
             (cones.soc_start[:, None] + np.arange(d)[None, :]) if k else np.zeros((0, d), int)
         )
         self.soc2 = np.concatenate([self.soc, self.soc + self.m])  # rows of s, then of z
+        self.soc_seg = np.repeat(np.arange(k), d).astype(int)
         self.zero, self.nonneg = cones.zero, cones.nonneg
         self.sets: dict[bytes, _ActiveBlocks] = {}
 
@@ -645,8 +695,14 @@ class PolishKernel:
             S, Z = s[self.soc], z[self.soc]
             sn = np.sqrt(np.einsum("ij,ij->i", S, S))
             zn = np.sqrt(np.einsum("ij,ij->i", Z, Z))
+            zt = np.sqrt(np.einsum("ij,ij->i", Z[:, 1:], Z[:, 1:]))
             free = (zn <= ACTIVE_TOL) & (sn > zn)
-            apex = ~free & (sn <= ACTIVE_TOL) & (zn >= sn)
+            apex = (
+                ~free
+                & (sn <= ACTIVE_TOL)
+                & (zn >= sn)
+                & (Z[:, 0] - zt >= APEX_RATIO * (Z[:, 0] + zt))
+            )
             code[~free] = 1
             code[apex] = 2
         obj0 = self._objective(q, x)
@@ -793,4 +849,7 @@ class PolishKernel:
             tn = np.hypot(T[:, 0], T[:, 1]) if self.d == 3 else np.sqrt(np.einsum("ij,ij->i", T, T))
             if (tn - V[:, 0]).max() > ACCEPT_TOL:
                 return False
-        return self._objective(q, x) <= obj0 + OBJECTIVE_SLACK * max(1.0, abs(obj0))
+        xPx = float(x @ (self.P @ x))
+        if not _complementary(s, z, nn, self.soc.ravel(), self.soc_seg, xPx):
+            return False
+        return 0.5 * xPx + float(q @ x) <= obj0 + OBJECTIVE_SLACK * max(1.0, abs(obj0))
