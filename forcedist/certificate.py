@@ -343,7 +343,10 @@ def certificate_value(
 
 CERT_REACH = 1e6
 """A certificate's value must exceed what its largest dual-cone violation could absorb over
-distributions carrying up to ``CERT_REACH x`` the load scale of normal force [-]."""
+distributions whose forces sum in size to ``Σ ||x_k|| <= CERT_REACH F`` (``F`` the load
+scale) [-]: what it proves is that no distribution that large exists.  At finite μ the
+normal forces bound the rest; in half-spaces (μ = ∞) they do not, and a load that only
+tangential forces beyond this reach can carry is infeasible (docs/design.md §14)."""
 
 
 def dual_cone_gap(g: np.ndarray, mu: float, torsion: float | None, spec: ConeSpec) -> float:

@@ -814,6 +814,48 @@ class Reference:
         forces = self._approach(least_norm, (1e-10, 1e-9, 1e-8))
         return "optimal", math.tan(a_lo), math.tan(a_hi), forces
 
+    def recession_friction(self, tol: float = 1e-12) -> tuple[str, float, float]:
+        """Least common mu of a squeeze: status, mu_lo, mu_hi (bisection on its angle).
+
+        A squeeze is a distribution ``d`` with ``G d = 0`` (no load) and ``Σ fn = F``,
+        every atom in the cone of the common mu: a compact set, so the bisection is well
+        conditioned.  Its least mu is the value ``min_friction``'s ``not_attained`` answer
+        approaches (docs/design.md §17), which the bisection on the loaded problem cannot
+        resolve (its distributions grow without bound).  The limits enter as their
+        recession cones: a finite ``fn_max`` leaves its contact unloaded, ``fn_min`` adds
+        nothing, a linear row bounded below (above) needs ``C_j d >= 0`` (``<= 0``).
+        """
+        g = self.geo
+        free = Geometry(
+            g.problem, g.atoms, g.o, np.zeros(6), g.F, g.L, g.cone_type, g.facets, g.approximation
+        )
+        R = Reference(free)
+        m = len(g.atoms)
+        kt = cp.Parameter(m, nonneg=True)
+        kq = cp.Parameter(m, nonneg=True)
+        kq.value = np.ones(m)
+        t = cp.Variable()
+        cons = [c for k in range(m) for c in R.cone(k, kt[k], kq[k], t)]
+        cons += [sum(R.fn(k) for k in range(m)) == 1, t <= 1, t >= -1]
+        n = len(g.contacts)
+        cons += [R.contact_fn(i) == 0 for i, c in enumerate(g.contacts) if math.isfinite(c.fn_max)]
+        for con in g.problem.constraints:
+            val = con.C @ cp.hstack([R.contact_force(i) for i in range(n)])
+            lo, hi = np.isfinite(con.lower), np.isfinite(con.upper)
+            if lo.any():
+                cons.append(val[lo] >= 0)
+            if hi.any():
+                cons.append(val[hi] <= 0)
+        prob = cp.Problem(cp.Maximize(t), cons + R._eq + R.cons_fixed)
+
+        def setter(a: float) -> None:
+            kt.value = np.full(m, min(1.0 / math.tan(a), 1e15) if a < math.pi / 2 else 0.0)
+
+        out = self._bisect(prob, t, lambda level: setter(-level), -math.pi / 2, -1e-300, tol)
+        if out is None:
+            return "error", math.nan, math.nan
+        return "optimal", math.tan(-out[1]), math.tan(-out[0])
+
     def _approach(self, least_norm, gaps) -> np.ndarray | None:
         """The least-norm distribution just inside the optimal level, which has no interior.
 

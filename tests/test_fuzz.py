@@ -54,6 +54,9 @@ FUZZ_SEED = int(os.environ.get("FORCEDIST_FUZZ_SEED", "20261216"))
 TAU = 1e-6
 TAU_F = 1e-4
 BOUNDARY = 100 * TAU
+CERT_REACH = 1e6
+"""The reach of an ``infeasible`` certificate, ``Σ ||f_k|| <= CERT_REACH F`` (the library's
+``forcedist.certificate.CERT_REACH``, written again)."""
 BUDGET = 0.005
 
 FUZZ_SETTINGS = dict(
@@ -163,6 +166,16 @@ def compare_reference(case: strat.Case, geo: ref.Geometry, sol, rec: Record) -> 
     lib = sol.status
     if lib in ("inaccurate", "solver_error"):
         return
+    if feasible and lib == "infeasible" and obj == "min_friction":
+        # an infeasible claims no distribution within the certificate's reach exists
+        # (Σ ||f_k|| <= CERT_REACH F); in half-spaces tangential forces are not bounded by
+        # the normal ones, so hold the reference to that reach (docs/design.md §14)
+        reach = [ref.cp.sum(ref.cp.norm(R.f, axis=1)) <= CERT_REACH]
+        _, delta_r = R.feasibility_margin(lambda t: halfspace(t) + reach)
+        if math.isnan(delta_r) or abs(delta_r) < BOUNDARY:
+            rec.boundary = True
+            return
+        feasible = delta_r > 0
     if feasible and lib == "infeasible":
         rec.wrong = f"infeasible, reference feasible (delta {delta:.3g} F)"
         return
@@ -258,6 +271,17 @@ def compare_reference(case: strat.Case, geo: ref.Geometry, sol, rec: Record) -> 
         # looser tolerance buys on an ill-conditioned problem, never above it
         if mine - mu_hi > TAU * max(mu_hi, 1e-3):
             rec.wrong = f"mu_required {mine:.12g} above the reference's {mu_hi:.12g}"
+        elif mu_hi - mine > TAU * max(mu_hi, 1e-3) and lib == "not_attained":
+            # the loaded bisection cannot reach a level whose distributions grow without
+            # bound: compare with the least mu of a squeeze, a compact problem
+            s3, rlo, rhi = R.recession_friction()
+            if s3 != "optimal":
+                rec.message += f" [reference squeeze {s3}]"
+            elif not rlo - TAU * max(rhi, 1e-3) <= mine <= rhi + TAU * max(rhi, 1e-3):
+                rec.wrong = (
+                    f"not_attained mu_required {mine:.12g} outside the reference's squeeze "
+                    f"bracket [{rlo:.12g}, {rhi:.12g}]"
+                )
         elif mu_hi - mine > TAU * max(mu_hi, 1e-3) and lib != "optimal":
             rec.wrong = f"{lib} mu_required {mine:.12g} below the reference's {mu_hi:.12g}"
         elif mu_hi - mine > TAU * max(mu_hi, 1e-3):
@@ -271,7 +295,11 @@ def compare_reference(case: strat.Case, geo: ref.Geometry, sol, rec: Record) -> 
             m = len(geo.atoms)
             at_mine = R._least_norm_in([1.0 / mine] * m, [1.0] * m) if mine > 0 else None
             d2 = math.inf if at_mine is None else _forces_close(sol.forces, at_mine, F)
-            if d2 > TAU_F:
+            if at_mine is None:
+                # the reference cannot solve the sliver F(mu_required): no verdict on the
+                # forces (mu_required agrees, and the forces passed check_distribution)
+                rec.message += " [reference least norm at mu_required undecided]"
+            elif d2 > TAU_F:
                 rec.wrong = (
                     f"forces differ by {d:.2e} F from the reference (mu* "
                     f"{mu_hi:.6g}; reference sensitivity {R.sensitivity:.1e} F), "
@@ -667,3 +695,26 @@ def test_reference_known_answers():
         -sol.certificate.y, sol.certificate.lower, sol.certificate.upper, 0.0, False
     )
     assert not ref.check_certificate(ref.Geometry.of(bad), flipped).ok
+
+
+def test_reference_squeeze_known_answer(tmp_path):
+    """Two fingers at (±1, 0, 0) whose normals lean by α (tan α = 0.3) off the line
+    joining them: a squeeze along that line needs μ = tan α, and the weight's share makes
+    any finite squeeze need more, so min_friction's infimum tan α is not attained (the
+    squeeze grows like (μ - tan α)^-1/2).  The reference's squeeze bisection finds tan α.
+    """
+    c, s = math.cos(math.atan(0.3)), math.sin(math.atan(0.3))
+    (tmp_path / "p.toml").write_text(
+        'kind = "distribution"\n[body]\nmass = 1.0\ncom = [0.0, 0.0, 0.0]\n'
+        '[objective]\nname = "min_friction"\n'
+        f"[[contacts]]\nposition = [1.0, 0.0, 0.0]\nnormal = [{-c}, {s}, 0.0]\nmu = 1.0\n"
+        f"[[contacts]]\nposition = [-1.0, 0.0, 0.0]\nnormal = [{c}, {s}, 0.0]\nmu = 1.0\n"
+    )
+    problem = fd.load_problem(tmp_path / "p.toml")
+    sol = fd.solve(problem)
+    assert sol.status == "not_attained"
+    assert sol.mu_required == pytest.approx(0.3, rel=1e-8)
+    R = ref.Reference(ref.Geometry.of(problem))
+    st_, lo, hi = R.recession_friction()
+    assert st_ == "optimal"
+    assert lo == pytest.approx(0.3, rel=1e-9) and hi == pytest.approx(0.3, rel=1e-9)

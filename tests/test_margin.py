@@ -459,3 +459,33 @@ def test_fresh_infeasible_then_feasible_distributor():
     again = dist.solve(wrench=problem.wrench)
     assert again.status == "optimal"
     assert again.margin_level == pytest.approx(first.margin_level, abs=1e-8)
+
+
+def test_a_refuted_empty_level_is_searched_again(monkeypatch):
+    """A fuzz grasp whose supremum 0.2693207 rad needs unbounded internal forces: the
+    solver's t < 0 called 0.2693104 empty while a checked distribution reached 0.2693167.
+    The refuted search is repeated at a tighter tolerance and answers ``not_attained`` at the
+    level of the independent cvxpy bisection (``tests/reference.py``).
+    """
+    from pathlib import Path
+
+    import reference as ref
+
+    import forcedist.distribution.margin.max_margin as mm
+
+    problem = fd.load_problem(Path(__file__).parent / "data" / "fuzz_max_margin_unattained.toml")
+    status, level, _ = ref.Reference(ref.Geometry.of(problem)).max_margin()
+    assert status == "optimal"
+    for solve in (
+        lambda: fd.solve(problem, objective="max_margin"),
+        lambda: fd.Distributor(problem, objective="max_margin").solve(),
+    ):
+        sol = solve()
+        assert sol.status == "not_attained"
+        assert sol.margin_level == pytest.approx(level, abs=1e-7)
+        assert "called empty" in sol.message
+    # without the second search the refuted verdict is reported, never optimal
+    monkeypatch.setattr(mm, "REFUTED_TOL", None)
+    sol = fd.solve(problem, objective="max_margin")
+    assert sol.status == "inaccurate"
+    assert "called empty" in sol.message

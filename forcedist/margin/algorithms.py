@@ -61,6 +61,9 @@ class LevelResult:
     message: str = ""
     finished: bool = False
     """``x`` came from the ``finish`` callback of :func:`newton_search` (the final program)."""
+    refuted: bool = False
+    """A checked distribution reached above a level the solver's ``t < 0`` called empty:
+    that verdict was wrong, and the status is ``inaccurate`` (docs/design.md §26)."""
 
 
 def _feasible(prog: OpeningProgram, s: float, history: list[dict]) -> tuple[bool | None, RawResult]:
@@ -340,6 +343,21 @@ def newton_search(
                 return LevelResult("infeasible", history=hist)
         if lo >= prog.s_max - GAIN_TOL:  # (s* <= s_max by definition)
             return LevelResult("optimal", lo, x_lo, hist)
+        if hi_proven and lo > hi + tol:
+            # a distribution checked independently of the solver lies above a level a
+            # full-accuracy t < 0 called empty (near an infimum approached only as internal
+            # forces grow, the solver's t stays below 0 where distributions exist)
+            return LevelResult(
+                "inaccurate",
+                lo,
+                x_lo,
+                hist,
+                message=(
+                    f"fast method: a distribution reaches {lo:.10g} rad, above the level "
+                    f"{hi:.10g} rad the solver called empty"
+                ),
+                refuted=True,
+            )
         if hi_proven and hi - lo <= tol * (1.0 + 1e-6):
             return LevelResult("optimal", lo, x_lo, hist)
         top = min(hi, undecided)  # trials stay below proven-empty and undecided levels

@@ -190,6 +190,7 @@ class OpeningProgram:
         self._newton: DualNewton | bool | None = None  # (False: does not apply)
         self._newton_y = np.zeros((6, 6))
         self.newton_solves = 0  # least-norm points found by the dual Newton method
+        self.tolerance: float | None = None  # the solver's gap tolerance (None: its default)
 
     def set_layout(self, layout: Layout) -> None:
         """Use the same contacts under another applied wrench (``layout.with_wrench``).
@@ -404,7 +405,13 @@ class OpeningProgram:
             P = sp.csc_matrix((self.nv, self.nv))
         q = (self._q_max if maximise_t else self._q_zero).copy()
         return ConicProgram(
-            P, q, A, self._rhs(cap, scaled), list(self._cones), rows=dict(self.rows)
+            P,
+            q,
+            A,
+            self._rhs(cap, scaled),
+            list(self._cones),
+            rows=dict(self.rows),
+            tolerance=self.tolerance,
         )
 
     # ----- solving ------------------------------------------------------------------------

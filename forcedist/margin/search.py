@@ -70,6 +70,9 @@ class MarginResult:
     binding: list[str] = field(default_factory=list)
     message: str = ""
     attained_with: str | None = None
+    refuted: bool = False
+    """A level the solver called empty was refuted by a checked distribution above it
+    (status ``inaccurate``; :class:`~forcedist.margin.algorithms.LevelResult`)."""
 
 
 def priorities(layout: Layout, mode: str) -> np.ndarray:
@@ -133,8 +136,8 @@ def search_margin(
         )
         found = found if res.x is None else res.x
         out.message = res.message or out.message
-        if res.status != "optimal" and (not levels or res.status == "solver_error"):
-            out.status = res.status
+        if res.status != "optimal" and (not levels or res.status in ("solver_error", "inaccurate")):
+            out.status, out.refuted = res.status, res.refuted
             return out
         if res.level is None:  # a later stage is feasible at 0 up to round-off
             out.message = f"level {lev}: search found no level above 0 ({res.status})"

@@ -35,6 +35,14 @@ from ...margin.program import Opening, OpeningProgram
 from ...margin.search import PRIORITY_MODES, priorities, search_margin
 from ..objective import Objective, Outcome
 
+REFUTED_TOL = 1e-12
+"""Solver gap tolerance of the second search after a refuted verdict (100 times tighter
+than the default 1e-10)."""
+
+
+def _join(*parts: str) -> str:
+    return "; ".join(p for p in parts if p)
+
 
 def _positive(field: str, value: Any) -> float:
     return v.number(field, value, minimum=0.0, strict=True)
@@ -93,6 +101,22 @@ class MaxMargin(Objective):
         warm = state.last if mode == "weighted" and algorithm == "fast" else None
         out = self._search(layout, prog, prio, mode, algorithm, param, warm, state.opening)
         out.solves, out.solve_time_s = prog.solves - solves0, prog.solve_time_s - time0
+        if out.values.get("refuted") and prog.tolerance is None:
+            # a level the solver called empty holds a checked distribution: search again
+            # with REFUTED_TOL (docs/design.md §26); its verdicts stand or fall the same way
+            tight = OpeningProgram(layout, backend, state.opening)
+            tight.tolerance = REFUTED_TOL
+            again = self._search(layout, tight, prio, mode, algorithm, param, None, state.opening)
+            again.solves, again.solve_time_s = (
+                out.solves + tight.solves,
+                (out.solve_time_s + tight.solve_time_s),
+            )
+            if again.status in ("optimal", "not_attained"):
+                again.message = _join(
+                    again.message,
+                    f"after a re-solve with gap tolerance {REFUTED_TOL:g} ({out.message})",
+                )
+            return again
         if out.status == "optimal" and out.x is not None and mode == "weighted":
             state.last = (float(out.values["margin_level"]), out.x)
         return out
@@ -112,6 +136,9 @@ class MaxMargin(Objective):
         out = Outcome("optimal", None, message=res.message)
         out.status = res.status  # the objective's claim stays the search's start (as before)
         out.values["history"] = res.history
+        if res.refuted:  # no claim: the search's own verdicts contradict each other
+            out.values["refuted"] = True
+            out.claimed = "inaccurate"
         if res.level is None:
             return out
         out.values["margin_level"] = res.level

@@ -14,10 +14,13 @@ MU_CEILING = 1e8
 FEAS_TOL = 1e-8
 """Residual, bound and ``fn >= 0`` tolerance of a bracket distribution, relative to the
 load scale [-] (the gate's GATE_RTOL)."""
-ATTAIN_RATIO = 0.1
+ATTAIN_RATIO = 0.3
 """``T(lo + 1e-4 w) / T(lo + 1e-2 w)`` below this: the infimum is not attained
-(``T = 1 / (1 + least Σ fn / load)``, ``w = max(lo, MU_FLOOR)``; a blow-up like
-``1 / (mu - mu*)`` gives 0.01, an attained infimum ~1)."""
+(``T = 1 / (1 + least Σ fn / load)``, ``w = max(lo, MU_FLOOR)``).  A squeeze that must grow
+like ``(mu - mu*)^-p`` gives ``100^-p``: 0.01 for ``p = 1``, 0.1 for the square-root blow-up
+of two fingers whose normals lean off the line joining them (tilt ``atan mu*``, the weight
+across that line), 0.22 for ``p = 1/3``; an attained infimum about 1.  A bounded but large
+squeeze read as a blow-up is refuted by the recession level (docs/design.md §17)."""
 ATTAIN_LEVELS = (1e-2, 1e-4)
 """Where ``T`` is measured above ``lo``, as fractions of ``w``."""
 TAU_MIN = 1e-8
