@@ -512,7 +512,7 @@ def _iterate_one(
     w0, w1, w2, w3, w4, w5 = w.tolist()
     wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5)
     lam = np.array(lam0, dtype=float)
-    lam_top = float(np.sqrt(lam @ lam)) + dn.lam_unit * wn + 1e-300
+    lam_top = math.sqrt(float(lam @ lam)) + dn.lam_unit * wn + 1e-300
     V, X, g, p, J, res, xx = _one_at(one, lam, w)
     Q, norm_G, floor = one.Q, dn.norm_G, one.floor
     top2 = (DIVERGED * lam_top) ** 2
@@ -573,6 +573,6 @@ def _iterate_one(
     if not (p > 0.0 and math.isfinite(p)):
         return None
     gap = xz / p
-    if not abs(gap) <= GAP_RTOL or not np.isfinite(lam).all():
+    if not abs(gap) <= GAP_RTOL or not all(map(math.isfinite, lam.tolist())):
         return None
     return OneResult(np.array(X), lam, g, it, gap)

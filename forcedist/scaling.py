@@ -18,6 +18,7 @@ absolute tolerances act as relative ones.  Answers are mapped back exactly:
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -217,9 +218,10 @@ class Scaling:
         """
         eb = np.abs(self.row * b)
         floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
+        biggest = np.maximum.reduce  # (ndarray.max, with its Python wrapper, costs more)
         for rows in (eb[self.zero_rows], eb):
-            top = max(float(rows.max()) if rows.size else 0.0, floor)
-            if top > 0 and np.isfinite(top):
+            top = max(float(biggest(rows)) if rows.size else 0.0, floor)
+            if top > 0 and math.isfinite(top):
                 return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
         return 1.0
 

@@ -538,6 +538,11 @@ QUICK_SLACK = 1e-12
 rounding in the gate's own norms, scales and divisions)."""
 
 
+SMALL_ATOMS = 24
+"""Up to this many atoms :class:`QuickGate` tests the cones on Python floats."""
+_PAD = 1.0 + 16.0 * _EPS
+"""A ``math.hypot`` norm times this bounds numpy's ``hypot`` of the same numbers."""
+
 CONE_ROUNDING = 16.0 * _EPS
 """Rounding of the gate's wedge distance ``r cos(a) - fn sin(a)`` against ``r - mu fn``,
 relative to ``r + mu fn`` (:class:`QuickGate` adds it to an atom's excess)."""
@@ -572,6 +577,8 @@ class QuickGate:
         )
         self.mu = kn.mu
         self.nx = layout.nx
+        # a few atoms: the cone test on Python floats (numpy calls cost more)
+        self._mus = kn.mu.tolist() if self.points and layout.nx <= 3 * SMALL_ATOMS else None
         # fn >= 0 follows from ||f_t|| <= mu fn: with no lower bound above 0, no upper
         # bound and no linear rows, the bounds hold wherever the cones do
         self.bounds_free = bool(
@@ -661,6 +668,8 @@ class QuickGate:
         tol = self.residual_tolerance(rf, rm, wf, wm, float(x @ x) if xx is None else xx)
         if tol is None:
             return False
+        if self._mus is not None:
+            return self._cones_small(x, tol)
         X = x.reshape(-1, 3)
         r = np.hypot(X[:, 0], X[:, 1])
         mfn = self.mu * X[:, 2]
@@ -671,6 +680,36 @@ class QuickGate:
                 return False
             if not float((r - mfn + CONE_ROUNDING * (r + mfn)).max()) <= tol:
                 return False
+        if not self.bounds_free:
+            val = self.M @ x
+            if not bool(((val >= self.lo) & (val <= self.hi)).all()):
+                return False
+        return True
+
+
+    def _cones_small(self, x: np.ndarray, tol: float) -> bool:
+        """The cone and bound half of :meth:`passes_norms` on Python floats (a few atoms).
+
+        ``math.hypot`` and numpy's may differ by an ulp or two: each tangential norm is
+        taken ``1 + 16 eps`` larger, so that a pass here implies the numpy test's (every
+        comparison is monotone in that norm).
+        """
+        xl = x.tolist()
+        hyp = math.hypot
+        inside = True
+        signed = True
+        excess = True
+        for a, b, fn, mu in zip(xl[0::3], xl[1::3], xl[2::3], self._mus or (), strict=True):
+            r = hyp(a, b) * _PAD
+            mfn = mu * fn
+            if not r <= mfn:
+                inside = False
+            if not fn >= 0.0:
+                signed = False
+            if not r - mfn + CONE_ROUNDING * (r + mfn) <= tol:
+                excess = False
+        if not inside and not (signed and excess):
+            return False
         if not self.bounds_free:
             val = self.M @ x
             if not bool(((val >= self.lo) & (val <= self.hi)).all()):

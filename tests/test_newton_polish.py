@@ -69,7 +69,9 @@ def test_quadruped_misses_are_polished_by_dual_newton():
         assert pol.last_route == "solver" and got.solver == POLISHED
         assert want.solver == "clarabel"
         assert got.info["solves"] == 1 and 0 <= got.info["newton_iterations"] <= 3
-        assert got.info["solver_settings"] == want.info["solver_settings"]
+        # the polished route's solver stops at START_GAP, and says so (docs/design.md §30.7)
+        loose = dict.fromkeys(("tol_gap_abs", "tol_gap_rel", "tol_feas"), fsolver.START_GAP)
+        assert got.info["solver_settings"] == {**want.info["solver_settings"], **loose}
         assert got.message == fsolver.POLISH_MESSAGE
         _equal_optima(got, want)
         assert _kkt_multipliers(got)

@@ -361,7 +361,12 @@ def test_an_infeasible_load_keeps_its_certificate_on_both_routes(route, monkeypa
     w[2] = -w[2]
     q = _with_load(p, w)
     calls = []
-    for cls, name in ((cb.ClarabelPersistent, "solve"), (cb.ClarabelBackend, "_solve")):
+    # (the polished route's loose start, docs/design.md §30.7, is an interior-point solve too)
+    for cls, name in (
+        (cb.ClarabelPersistent, "solve"),
+        (cb.ClarabelBackend, "_solve"),
+        (cb.ClarabelBackend, "_solve_start"),
+    ):
         real = getattr(cls, name)
 
         def counting(*a, real=real, **k):

@@ -150,7 +150,11 @@ class Backend(abc.ABC):
         return self.second_scaling(program, self._solve_scaled(program, Scaling.of(program)))
 
     def solve_kept(
-        self, program: ConicProgram, kept: KeptScaling, polish: bool = True
+        self,
+        program: ConicProgram,
+        kept: KeptScaling,
+        polish: bool = True,
+        start: float | None = None,
     ) -> RawResult:
         """:meth:`solve` of a ``program`` that differs from ``kept``'s only in ``b`` and ``q``.
 
@@ -158,7 +162,8 @@ class Backend(abc.ABC):
         as a persistent solver keeps them); a fresh solve otherwise.  The caller has
         :meth:`check` ed the program's structure.  ``polish``: whether a claimed optimum
         gets the active-set polish (:func:`refined`; a caller that refines it otherwise
-        turns it off).
+        turns it off).  ``start``: a looser stop (:meth:`_solve_start`) for a caller that
+        refines the answer to the exact optimum and certifies it (docs/design.md §30.7).
         """
         if not kept.fits(program):
             if polish:
@@ -167,7 +172,7 @@ class Backend(abc.ABC):
                 program, self._solve_scaled(program, Scaling.of(program), False), False
             )
         sc, scaled = kept.scaled(program)
-        inner = self._solve(scaled)
+        inner = self._solve(scaled) if start is None else self._solve_start(scaled, start)
         raw = sc.unscale(refined(scaled, inner) if polish else inner)
         return self.second_scaling(program, raw, polish)
 
@@ -203,6 +208,14 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def _solve(self, program: ConicProgram) -> RawResult:
         """Solve an already equilibrated ``program`` (what each backend module implements)."""
+
+    def _solve_start(self, program: ConicProgram, gap: float) -> RawResult:
+        """:meth:`_solve` stopped at the looser tolerance ``gap`` where the backend maps one.
+
+        The start of a refinement that reaches and certifies the exact optimum itself
+        (docs/design.md §30.7); the default solves at the backend's own tolerances.
+        """
+        return self._solve(program)
 
     def persistent(self, program: ConicProgram) -> PersistentSolver:
         """A solver object that keeps the program's structure (and its scaling) for re-solves."""
@@ -257,6 +270,14 @@ class PersistentSolver:
 
     program: ConicProgram
     polish: bool = True
+
+    def loosen(self, gap: float | None) -> None:
+        """Stop later solves at the looser tolerance ``gap`` (``None``: the usual ones again).
+
+        For a caller that refines every answer to the exact optimum and certifies it
+        (docs/design.md §30.7); the default (a backend that maps no tolerance) ignores it.
+        """
+        return None
 
     def update(
         self,
@@ -392,6 +413,9 @@ class ScaledPersistent(PersistentSolver):
             p.rows,
         )
         old = self._scaling
+        if b is not None and A is None and P is None and q is None:
+            self._new_rhs(old)  # (a new load: the common case, kept lean)
+            return
         if A is not None or P is not None:
             # new matrix values: new factors (O(nnz)); factors fitted to other values (a
             # column held at zero in one program and used in the next) mis-scale a program
@@ -426,6 +450,25 @@ class ScaledPersistent(PersistentSolver):
             )
         if kwargs:
             self._inner.update_values(**kwargs)
+
+    def _new_rhs(self, old: Scaling) -> None:
+        """:meth:`update_values` of a new ``b`` alone: ``β`` (and ``c``) refreshed.
+
+        ``D``, ``E`` and the matrices' values stay; the scaled ``b`` is sent, and ``q`` or
+        ``P`` only where their scaled values change (``q ≠ 0``, or ``c β²`` moved by rounding).
+        """
+        program = self.program
+        sc = self._scaling = old.with_rhs(program)
+        kwargs: dict[str, np.ndarray] = {"b": sc.b(program.b)}
+        if sc.cost * sc.beta != old.cost * old.beta and program.q.any():
+            kwargs["q"] = sc.q(program.q)
+        if sc.cost * sc.beta**2 != old.cost * old.beta**2:
+            kwargs["P"] = np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
+        self._inner.update_values(**kwargs)
+
+    def loosen(self, gap: float | None) -> None:
+        """As :meth:`PersistentSolver.loosen`, passed on to the inner solver."""
+        self._inner.loosen(gap)
 
     def solve(self) -> RawResult:
         """The answer of :attr:`program` in its own units, polished (:func:`refined`).

@@ -67,6 +67,18 @@ def _defaults(persistent: bool, tolerance: float | None) -> dict[str, Any]:
     return out
 
 
+def start_settings(settings: Mapping[str, Any], gap: float) -> dict[str, Any]:
+    """``settings`` with the gap and feasibility tolerances loosened to ``gap``.
+
+    The stop of an interior-point start that the caller refines to the exact optimum and
+    certifies (docs/design.md §30.7); a tolerance already looser stays.
+    """
+    out = dict(settings)
+    for key in TOLERANCE_KEYS:
+        out[key] = max(float(out[key]), gap)
+    return out
+
+
 def merged_settings(
     user: Mapping[str, Any], persistent: bool, tolerance: float | None
 ) -> dict[str, Any]:
@@ -198,6 +210,13 @@ class ClarabelBackend(Backend):
         solver, error = _new_solver(program, _cones(program), settings)
         return _result(solver, start, error)
 
+    def _solve_start(self, program: ConicProgram, gap: float) -> RawResult:
+        start = time.perf_counter()
+        settings = start_settings(merged_settings(self.settings, False, program.tolerance), gap)
+        self.last_settings = settings
+        solver, error = _new_solver(program, _cones(program), settings)
+        return _result(solver, start, error)
+
     def _persistent(self, program: ConicProgram) -> PersistentSolver:
         return ClarabelPersistent(program, self.settings)
 
@@ -206,15 +225,28 @@ class ClarabelPersistent(PersistentSolver):
     """Keeps one Clarabel solver; updates data in place when the sparsity is unchanged.
 
     ``settings`` are the user's (``solver_options``); :attr:`settings_used` is what the
-    solver was made with.
+    solver's solves use (after :meth:`loosen`, the looser stop).
     """
 
     def __init__(self, program: ConicProgram, settings: Mapping[str, Any] | None = None) -> None:
         self._program = program
         self._pending: dict[str, np.ndarray] = {}  # update_values not yet in _program
         self._cones = _cones(program)
-        self.settings_used = merged_settings(settings or {}, True, program.tolerance)
+        self._full = merged_settings(settings or {}, True, program.tolerance)
+        self.settings_used = self._full
         self._solver, self._error = _new_solver(program, self._cones, self.settings_used)
+
+    def loosen(self, gap: float | None) -> None:
+        """As :meth:`PersistentSolver.loosen` (Clarabel's settings updated in place)."""
+        used = self._full if gap is None else start_settings(self._full, gap)
+        if used == self.settings_used:
+            return
+        self.settings_used = used
+        if self._solver is not None:
+            try:
+                self._solver.update(settings=_settings_object(used))
+            except Exception:  # a solver that refuses: made afresh with the new settings
+                self._solver, self._error = _new_solver(self.program, self._cones, used)
 
     @property
     def program(self) -> ConicProgram:  # type: ignore[override]

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
-from ..backends import PersistentSolver, get_backend
+from ..backends import PersistentSolver, RawResult, get_backend
 from ..conic import ConicProgram
 from ..errors import InputError, SolverError
 from ..layout import Layout
@@ -22,6 +22,7 @@ from .problem import DistributionProblem
 from .solver import (
     FAST_OBJECTIVES,
     POLISHES,
+    START_GAP,
     ClosedFormKernel,
     EquilibriumDuals,
     NewtonKernel,
@@ -116,6 +117,8 @@ class Distributor:
         if polish not in POLISHES:
             raise InputError("polish", "unknown polish", polish, POLISHES)
         self.polish = polish
+        # the polished route's solver stops at START_GAP (default settings only, §30.7)
+        self._start = START_GAP if solver is None and not solver_options else None
         self.fast_path = (
             fast_path
             and solver is None
@@ -185,6 +188,8 @@ class Distributor:
             and self._program is not None
         ):
             self._polisher = NewtonKernel.of(self.layout, None, name)
+        if self._persistent is not None:
+            self._persistent.loosen(self._start if self._polisher is not None else None)
 
     def _load(self, wrench: Any) -> np.ndarray:
         """The new load (a copy: a lazily filled Solution keeps it), validated."""
@@ -314,7 +319,7 @@ class Distributor:
                 sol = polisher.polish(self.layout, raw, self._program, self.backend)
                 if sol is not None:
                     return sol
-            raw = self._persistent.solve()
+            raw = self._full_solve()
             if self._solved is not None:  # a verified optimum from a template
                 sol = self._solved.solution(self.layout, raw, self._program, self.backend)
                 if sol is not None:
@@ -332,6 +337,23 @@ class Distributor:
         else:
             outcome = self.objective.run(self.layout, self.backend, self.options)
         return gated_solution(self.layout, self.backend, outcome, name)
+
+    def _full_solve(self) -> RawResult:
+        """The kept solver's answer at its usual tolerances, with the active-set polish.
+
+        (The polished route's solver otherwise stops at :data:`~.solver.START_GAP`.)
+        """
+        persistent = self._persistent
+        if persistent is None:
+            raise SolverError("no persistent program to solve")
+        loose = self._start is not None and self._polisher is not None
+        if loose:
+            persistent.loosen(None)
+        try:
+            return persistent.solve()
+        finally:
+            if loose:
+                persistent.loosen(self._start)
 
     def _recover(self, x: np.ndarray) -> np.ndarray:
         return self.objective.recover(x, self.layout, self.options)

@@ -47,6 +47,10 @@ POLISHES = ("dual-newton", "active-set")
 and :class:`~.distributor.Distributor`, docs/design.md §30.3)."""
 FAST_OBJECTIVES = ("min_norm", "track")
 """Objectives with the closed-form path (:mod:`.fastpath`, docs/design.md §30)."""
+START_GAP = 1e-6
+"""The interior-point stop (gap and feasibility tolerances) of a solve whose answer the dual
+Newton polish refines to the exact optimum and certifies (default solver settings only;
+a refused polish re-solves at the usual tolerances, docs/design.md §30.7)."""
 
 
 def solve_distribution(
@@ -115,7 +119,8 @@ def solve_distribution(
         backend.check(program)
         polisher = _polisher(kept, name) if polish == "dual-newton" else None
         if polisher is not None:
-            raw = backend.solve_kept(program, kept.scaling, polish=False)
+            start = START_GAP if solver is None and not solver_options else None
+            raw = backend.solve_kept(program, kept.scaling, polish=False, start=start)
             sol = polisher.polish(layout, raw, program, backend)
             if sol is not None:
                 return sol
@@ -699,7 +704,7 @@ def equilibrium_duals(program: ConicProgram, raw: RawResult) -> np.ndarray | Non
     if raw.z is None or rows is None or raw.claimed != "optimal":
         return None
     y = np.asarray(raw.z, dtype=float)[rows].copy()
-    return y if np.isfinite(y).all() else None
+    return y if all(map(math.isfinite, y.tolist())) else None
 
 
 def gated_solution(
@@ -1136,6 +1141,7 @@ class NewtonKernel:
         self.last_lam: np.ndarray | None = None
         self.last_w: np.ndarray | None = None
         self.template = solution_template(layout, objective, NEWTON_LABEL, NEWTON_MESSAGE)
+        self._labels: dict[str, str] = {}  # backend label -> the polished Solution's solver
 
     @classmethod
     def of(cls, layout: Layout, least: LeastNorm | None, objective: str) -> NewtonKernel | None:
@@ -1176,10 +1182,13 @@ class NewtonKernel:
         """
         if raw.claimed != "optimal" or raw.x is None:
             return None
-        lam0 = equilibrium_duals(program, raw)
-        if lam0 is None or not np.isfinite(lam0).all():
+        lam0 = equilibrium_duals(program, raw)  # (finite, or None)
+        if lam0 is None:
             return None
-        label = f"{getattr(backend, 'label', backend.name)} + {POLISH_LABEL}"
+        name = str(getattr(backend, "label", backend.name))
+        label = self._labels.get(name)
+        if label is None:
+            label = self._labels[name] = f"{name} + {POLISH_LABEL}"
         used = None if backend.last_settings is None else dict(backend.last_settings)
         return self.solve(layout, lam0, label, raw.solve_time_s, used)
 
