@@ -53,6 +53,28 @@ def _zero_rows(program: ConicProgram) -> np.ndarray:
     return np.repeat(zero, dims)
 
 
+def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The zero-cone rows (mask ``(m,)``) and the Ruiz blocks' starts and sizes.
+
+    They depend on the cones alone, and are kept for the last few cone lists (by identity,
+    with their length and ``m`` checked): a persistent solver's updates and a margin's
+    trials pass the same list on (a program's cones are not edited in place).
+    """
+    cones, m = program.cones, program.b.shape[0]
+    for kept in _CONE_GROUPS:
+        if kept[0] is cones and kept[1] == len(cones) and kept[2] == m:
+            return kept[3], kept[4], kept[5]
+    zero = _zero_rows(program)
+    _, starts = _groups(_block_ids(program))
+    sizes = np.diff(np.append(starts, m))
+    _CONE_GROUPS.insert(0, (cones, len(cones), m, zero, starts, sizes))
+    del _CONE_GROUPS[KEPT_PATTERNS:]
+    return zero, starts, sizes
+
+
+_CONE_GROUPS: list[tuple] = []
+
+
 @dataclass(frozen=True)
 class _Entries:
     """The absolute stored nonzeros of a sparse matrix (column-major) with their groupings.
@@ -174,8 +196,7 @@ class Scaling:
         m, nv = program.A.shape
         A = _Entries.of(program.A)
         P = _Entries.of_symmetric(program.P)
-        _, starts = _groups(_block_ids(program))
-        sizes = np.diff(np.append(starts, m))
+        zero_rows, starts, sizes = _cone_groups(program)
         D = np.ones(nv)
         E = np.ones(m)
         lo, hi = FACTOR_LIMITS
@@ -189,7 +210,7 @@ class Scaling:
             c[c <= 0] = 1.0
             E = np.minimum(np.maximum(E / np.sqrt(r), lo), hi)
             D = np.minimum(np.maximum(D / np.sqrt(c), lo), hi)
-        scaling = cls(D, E, 1.0, 1.0, _zero_rows(program))
+        scaling = cls(D, E, 1.0, 1.0, zero_rows)
         beta = scaling._beta(program.b, program.scale)
         p_top = float((P.values * D[P.rows] * D[P.cols]).max()) * beta**2 if P.values.size else 0.0
         cost = _cost(p_top, beta * D * program.q)

@@ -483,13 +483,13 @@ class OpeningProgram:
             return None  # a closed cone or a half-space: not a proper cone
         start = time.perf_counter()
         dn = self._newton.with_mu(np.tan(beta))
-        w = np.asarray(self.layout.w, dtype=float)[:, None]
-        res = dn.solve(w, self._newton_y @ w)
-        if not bool(res.certified[0]):
+        w = np.asarray(self.layout.w, dtype=float)
+        res = dn.solve_one(w, self._newton_y @ w)  # (certified, or None)
+        if res is None:
             return None
         self.solves += 1  # (a program solved, by the dual Newton method)
         self.newton_solves += 1
-        x = np.concatenate([res.X[:, 0], [0.0]])  # t idle (rho = 0) at 0, inside its box
+        x = np.concatenate([res.x, [0.0]])  # t idle (rho = 0) at 0, inside its box
         return RawResult(
             "optimal",
             x,
