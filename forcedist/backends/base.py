@@ -367,6 +367,7 @@ class ScaledPersistent(PersistentSolver):
         self._afac = self._scaling.a_factors(program.A)
         sc = self._scaling
         self._dd = sc.p_factors(program.P) / (sc.cost * sc.beta**2)  # D_i D_j per nonzero
+        self._q_zero = not program.q.any()  # (a zero q scales to zero: never re-sent)
 
     def update(self, A=None, b=None, q=None, P=None) -> None:
         """As :meth:`PersistentSolver.update`.
@@ -416,6 +417,8 @@ class ScaledPersistent(PersistentSolver):
         if b is not None and A is None and P is None and q is None:
             self._new_rhs(old)  # (a new load: the common case, kept lean)
             return
+        if q is not None:
+            self._q_zero = not self.program.q.any()
         if A is not None or P is not None:
             # new matrix values: new factors (O(nnz)); factors fitted to other values (a
             # column held at zero in one program and used in the next) mis-scale a program
@@ -460,7 +463,7 @@ class ScaledPersistent(PersistentSolver):
         program = self.program
         sc = self._scaling = old.with_rhs(program)
         kwargs: dict[str, np.ndarray] = {"b": sc.b(program.b)}
-        if sc.cost * sc.beta != old.cost * old.beta and program.q.any():
+        if sc.cost * sc.beta != old.cost * old.beta and not self._q_zero:
             kwargs["q"] = sc.q(program.q)
         if sc.cost * sc.beta**2 != old.cost * old.beta**2:
             kwargs["P"] = np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
