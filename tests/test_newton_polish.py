@@ -70,7 +70,8 @@ def test_quadruped_misses_are_polished_by_dual_newton():
         assert want.solver == "clarabel"
         assert got.info["solves"] == 1 and 0 <= got.info["newton_iterations"] <= 3
         # the polished route's solver stops at START_GAP, and says so (docs/design.md §30.7)
-        loose = dict.fromkeys(("tol_gap_abs", "tol_gap_rel", "tol_feas"), fsolver.START_GAP)
+        loose: dict = dict.fromkeys(("tol_gap_abs", "tol_gap_rel", "tol_feas"), fsolver.START_GAP)
+        loose["iterative_refinement_enable"] = False
         assert got.info["solver_settings"] == {**want.info["solver_settings"], **loose}
         assert got.message == fsolver.POLISH_MESSAGE
         _equal_optima(got, want)

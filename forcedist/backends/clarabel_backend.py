@@ -71,11 +71,13 @@ def start_settings(settings: Mapping[str, Any], gap: float) -> dict[str, Any]:
     """``settings`` with the gap and feasibility tolerances loosened to ``gap``.
 
     The stop of an interior-point start that the caller refines to the exact optimum and
-    certifies (docs/design.md §30.7); a tolerance already looser stays.
+    certifies (docs/design.md §30.7); a tolerance already looser stays.  The iterative
+    refinement of each KKT solve is off: it sharpens steps beyond what a start needs.
     """
     out = dict(settings)
     for key in TOLERANCE_KEYS:
         out[key] = max(float(out[key]), gap)
+    out["iterative_refinement_enable"] = False
     return out
 
 
