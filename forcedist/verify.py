@@ -686,7 +686,6 @@ class QuickGate:
                 return False
         return True
 
-
     def _cones_small(self, x: np.ndarray, tol: float) -> bool:
         """The cone and bound half of :meth:`passes_norms` on Python floats (a few atoms).
 

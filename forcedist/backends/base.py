@@ -466,7 +466,9 @@ class ScaledPersistent(PersistentSolver):
         if sc.cost * sc.beta != old.cost * old.beta and not self._q_zero:
             kwargs["q"] = sc.q(program.q)
         if sc.cost * sc.beta**2 != old.cost * old.beta**2:
-            kwargs["P"] = np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
+            kwargs["P"] = (
+                np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
+            )
         self._inner.update_values(**kwargs)
 
     def loosen(self, gap: float | None) -> None:
