@@ -212,3 +212,27 @@ def test_the_margin_least_norm_is_the_batched_methods(file, monkeypatch):
     assert got.margin_level == pytest.approx(want.margin_level, rel=1e-9, abs=1e-12)
     scale = np.abs(want.forces).max()
     np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-6 * scale)
+
+
+@pytest.mark.parametrize("solver", [None, "cvxpy"])
+def test_the_multipliers_alone_are_the_full_answers(solver):
+    """``PersistentSolver.multipliers`` (Clarabel's lean read of the duals, or the default
+    through ``solve``) gives the equilibrium duals of the same unpolished solve.
+    """
+    pytest.importorskip("cvxpy") if solver else None
+    p = fd.load_problem(QUAD)
+    d = fd.Distributor(p, fast_path=False, solver=solver)
+    w = _push(p, 0.38, 2.0)
+    sol = d.solve(wrench=w)
+    assert sol.status == "optimal" and sol.solver.endswith(fsolver.POLISH_LABEL)
+    persistent, prog = d._persistent, d.program
+    assert persistent is not None and prog is not None
+    lam, _ = persistent.multipliers(prog.rows["equilibrium"])
+    persistent.polish = False
+    try:
+        raw = persistent.solve()
+    finally:
+        persistent.polish = True
+    want = fsolver.equilibrium_duals(prog, raw)
+    assert lam is not None and want is not None
+    np.testing.assert_allclose(lam, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -313,6 +314,23 @@ class PersistentSolver:
         """The answer (:class:`RawResult`) of :attr:`program` as last updated."""
         raise NotImplementedError
 
+    def multipliers(self, rows: slice) -> tuple[np.ndarray | None, float]:
+        """The duals ``z`` of ``rows`` of an unpolished solve of :attr:`program`, and its time [s].
+
+        In the program's own units; ``None`` unless the solver claims an optimum (at full or
+        reduced accuracy) with finite duals.  What a caller needs that refines the answer
+        from these multipliers itself (docs/design.md §30.7).
+        """
+        polish, self.polish = self.polish, False
+        try:
+            raw = self.solve()
+        finally:
+            self.polish = polish
+        if raw.claimed != "optimal" or raw.z is None:
+            return None, raw.solve_time_s
+        y = np.asarray(raw.z, dtype=float)[rows].copy()
+        return (y if np.isfinite(y).all() else None), raw.solve_time_s
+
 
 def csc_with_values(M: sp.csc_matrix, values: np.ndarray) -> sp.csc_matrix:
     """``M``'s sparsity with other nonzero values."""
@@ -474,6 +492,25 @@ class ScaledPersistent(PersistentSolver):
     def loosen(self, gap: float | None) -> None:
         """As :meth:`PersistentSolver.loosen`, passed on to the inner solver."""
         self._inner.loosen(gap)
+
+    def multipliers(self, rows: slice) -> tuple[np.ndarray | None, float]:
+        """As :meth:`PersistentSolver.multipliers`; only those rows are mapped back.
+
+        (No primal answer, objective or second scaling: an inner solver with
+        ``scaled_multipliers`` returns the scaled duals of ``rows`` alone.)
+        """
+        lean = getattr(self._inner, "scaled_multipliers", None)
+        if lean is None:
+            return super().multipliers(rows)
+        z, elapsed = lean(rows)
+        used = getattr(self._inner, "settings_used", None)
+        if used is not None:
+            self._backend.last_settings = dict(used)
+        if z is None:
+            return None, elapsed
+        sc = self._scaling
+        y = sc.row[rows] * np.asarray(z, dtype=float) / (sc.cost * sc.beta)
+        return (y if all(map(math.isfinite, y.tolist())) else None), elapsed
 
     def solve(self) -> RawResult:
         """The answer of :attr:`program` in its own units, polished (:func:`refined`).

@@ -336,3 +336,23 @@ class ClarabelPersistent(PersistentSolver):
     def solve(self) -> RawResult:
         """The answer of the kept Clarabel solver (a status if it refused the data)."""
         return _result(self._solver, time.perf_counter(), self._error)
+
+    def scaled_multipliers(self, rows: slice) -> tuple[list[float] | None, float]:
+        """The duals of ``rows`` of a solve (this solver's own units) and its time [s].
+
+        ``None`` unless Clarabel claims an optimum (``Solved`` or ``AlmostSolved``, as
+        :func:`_result` maps them); the rest of its answer is not read
+        (:meth:`~forcedist.backends.base.PersistentSolver.multipliers`).
+        """
+        start = time.perf_counter()
+        if self._solver is None:
+            return None, time.perf_counter() - start
+        try:
+            sol = self._solver.solve()
+        except Exception:  # the solver's own failure: no multipliers (the caller re-solves)
+            return None, time.perf_counter() - start
+        elapsed = time.perf_counter() - start
+        word = str(sol.status).split(".")[-1]
+        if _STATUS.get(word, ("", ""))[1] != "optimal":
+            return None, elapsed
+        return sol.z[rows], elapsed

@@ -310,15 +310,12 @@ class Distributor:
             # after the dual Newton route itself failed on this load): the active-set
             # polish, on a second solve, only when that answer is not certified
             polisher = None if self._newton_missed else self._polisher
-            if polisher is not None:
-                self._persistent.polish = False
-                try:
-                    raw = self._persistent.solve()
-                finally:
-                    self._persistent.polish = True
-                sol = polisher.polish(self.layout, raw, self._program, self.backend)
-                if sol is not None:
-                    return sol
+            if polisher is not None:  # (the solver's multipliers are all it needs)
+                lam0, elapsed = self._persistent.multipliers(self._program.rows["equilibrium"])
+                if lam0 is not None:
+                    sol = polisher.polish_from(self.layout, lam0, elapsed, self.backend)
+                    if sol is not None:
+                        return sol
             raw = self._full_solve()
             if self._solved is not None:  # a verified optimum from a template
                 sol = self._solved.solution(self.layout, raw, self._program, self.backend)

@@ -1185,12 +1185,22 @@ class NewtonKernel:
         lam0 = equilibrium_duals(program, raw)  # (finite, or None)
         if lam0 is None:
             return None
+        return self.polish_from(layout, lam0, raw.solve_time_s, backend)
+
+    def polish_from(
+        self, layout: Layout, lam0: np.ndarray, solver_time: float, backend: Backend
+    ) -> Solution | None:
+        """:meth:`polish` from the solver's equilibrium multipliers ``lam0`` (6,) alone.
+
+        ``solver_time`` [s]: that solve's time; the Solution's ``solver`` and settings are
+        ``backend``'s (its last solve's).
+        """
         name = str(getattr(backend, "label", backend.name))
         label = self._labels.get(name)
         if label is None:
             label = self._labels[name] = f"{name} + {POLISH_LABEL}"
         used = None if backend.last_settings is None else dict(backend.last_settings)
-        return self.solve(layout, lam0, label, raw.solve_time_s, used)
+        return self.solve(layout, lam0, label, solver_time, used)
 
     def solve(
         self,
