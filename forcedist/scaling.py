@@ -240,11 +240,13 @@ class Scaling:
         eb = np.abs(self.row * b)
         floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
         biggest = np.maximum.reduce  # (ndarray.max, with its Python wrapper, costs more)
-        for rows in (eb[self.zero_rows], eb):
-            top = max(float(biggest(rows)) if rows.size else 0.0, floor)
-            if top > 0 and math.isfinite(top):
-                return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
-        return 1.0
+        zero = eb[self.zero_rows]
+        top = max(float(biggest(zero)) if zero.size else 0.0, floor)
+        if not (top > 0 and math.isfinite(top)):  # no load on the zero rows: any row's
+            top = max(float(biggest(eb)) if eb.size else 0.0, floor)
+            if not (top > 0 and math.isfinite(top)):
+                return 1.0
+        return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
 
     def with_rhs(self, program: ConicProgram) -> Scaling:
         """The same ``D``, ``E`` with ``β`` (and ``c``) refreshed for ``program``'s data.

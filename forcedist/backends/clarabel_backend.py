@@ -315,6 +315,10 @@ class ClarabelPersistent(PersistentSolver):
         The arrays are kept for :attr:`program` without a copy: the caller must not modify them
         afterwards.
         """
+        if b is not None and A is None and q is None and P is None and self._solver is not None:
+            self._pending["b"] = b  # (a new load alone: the common case)
+            self._apply({"b": b})
+            return
         kwargs = {}
         if A is not None:
             kwargs["A"] = A
