@@ -18,6 +18,7 @@ absolute tolerances act as relative ones.  Answers are mapped back exactly:
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +51,28 @@ def _zero_rows(program: ConicProgram) -> np.ndarray:
     dims = np.array([c.dim for c in program.cones], dtype=np.int64)
     zero = np.array([c.kind == "zero" for c in program.cones], dtype=bool)
     return np.repeat(zero, dims)
+
+
+def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The zero-cone rows (mask ``(m,)``) and the Ruiz blocks' starts and sizes.
+
+    They depend on the cones alone, and are kept for the last few cone lists (by identity,
+    with their length and ``m`` checked): a persistent solver's updates and a margin's
+    trials pass the same list on (a program's cones are not edited in place).
+    """
+    cones, m = program.cones, program.b.shape[0]
+    for kept in _CONE_GROUPS:
+        if kept[0] is cones and kept[1] == len(cones) and kept[2] == m:
+            return kept[3], kept[4], kept[5]
+    zero = _zero_rows(program)
+    _, starts = _groups(_block_ids(program))
+    sizes = np.diff(np.append(starts, m))
+    _CONE_GROUPS.insert(0, (cones, len(cones), m, zero, starts, sizes))
+    del _CONE_GROUPS[KEPT_PATTERNS:]
+    return zero, starts, sizes
+
+
+_CONE_GROUPS: list[tuple] = []
 
 
 @dataclass(frozen=True)
@@ -173,8 +196,7 @@ class Scaling:
         m, nv = program.A.shape
         A = _Entries.of(program.A)
         P = _Entries.of_symmetric(program.P)
-        _, starts = _groups(_block_ids(program))
-        sizes = np.diff(np.append(starts, m))
+        zero_rows, starts, sizes = _cone_groups(program)
         D = np.ones(nv)
         E = np.ones(m)
         lo, hi = FACTOR_LIMITS
@@ -188,7 +210,7 @@ class Scaling:
             c[c <= 0] = 1.0
             E = np.minimum(np.maximum(E / np.sqrt(r), lo), hi)
             D = np.minimum(np.maximum(D / np.sqrt(c), lo), hi)
-        scaling = cls(D, E, 1.0, 1.0, _zero_rows(program))
+        scaling = cls(D, E, 1.0, 1.0, zero_rows)
         beta = scaling._beta(program.b, program.scale)
         p_top = float((P.values * D[P.rows] * D[P.cols]).max()) * beta**2 if P.values.size else 0.0
         cost = _cost(p_top, beta * D * program.q)
@@ -217,11 +239,14 @@ class Scaling:
         """
         eb = np.abs(self.row * b)
         floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
-        for rows in (eb[self.zero_rows], eb):
-            top = max(float(rows.max()) if rows.size else 0.0, floor)
-            if top > 0 and np.isfinite(top):
-                return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
-        return 1.0
+        biggest = np.maximum.reduce  # (ndarray.max, with its Python wrapper, costs more)
+        zero = eb[self.zero_rows]
+        top = max(float(biggest(zero)) if zero.size else 0.0, floor)
+        if not (top > 0 and math.isfinite(top)):  # no load on the zero rows: any row's
+            top = max(float(biggest(eb)) if eb.size else 0.0, floor)
+            if not (top > 0 and math.isfinite(top)):
+                return 1.0
+        return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
 
     def with_rhs(self, program: ConicProgram) -> Scaling:
         """The same ``D``, ``E`` with ``β`` (and ``c``) refreshed for ``program``'s data.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -150,7 +151,11 @@ class Backend(abc.ABC):
         return self.second_scaling(program, self._solve_scaled(program, Scaling.of(program)))
 
     def solve_kept(
-        self, program: ConicProgram, kept: KeptScaling, polish: bool = True
+        self,
+        program: ConicProgram,
+        kept: KeptScaling,
+        polish: bool = True,
+        start: float | None = None,
     ) -> RawResult:
         """:meth:`solve` of a ``program`` that differs from ``kept``'s only in ``b`` and ``q``.
 
@@ -158,7 +163,8 @@ class Backend(abc.ABC):
         as a persistent solver keeps them); a fresh solve otherwise.  The caller has
         :meth:`check` ed the program's structure.  ``polish``: whether a claimed optimum
         gets the active-set polish (:func:`refined`; a caller that refines it otherwise
-        turns it off).
+        turns it off).  ``start``: a looser stop (:meth:`_solve_start`) for a caller that
+        refines the answer to the exact optimum and certifies it (docs/design.md §30.7).
         """
         if not kept.fits(program):
             if polish:
@@ -167,7 +173,7 @@ class Backend(abc.ABC):
                 program, self._solve_scaled(program, Scaling.of(program), False), False
             )
         sc, scaled = kept.scaled(program)
-        inner = self._solve(scaled)
+        inner = self._solve(scaled) if start is None else self._solve_start(scaled, start)
         raw = sc.unscale(refined(scaled, inner) if polish else inner)
         return self.second_scaling(program, raw, polish)
 
@@ -203,6 +209,14 @@ class Backend(abc.ABC):
     @abc.abstractmethod
     def _solve(self, program: ConicProgram) -> RawResult:
         """Solve an already equilibrated ``program`` (what each backend module implements)."""
+
+    def _solve_start(self, program: ConicProgram, gap: float) -> RawResult:
+        """:meth:`_solve` stopped at the looser tolerance ``gap`` where the backend maps one.
+
+        The start of a refinement that reaches and certifies the exact optimum itself
+        (docs/design.md §30.7); the default solves at the backend's own tolerances.
+        """
+        return self._solve(program)
 
     def persistent(self, program: ConicProgram) -> PersistentSolver:
         """A solver object that keeps the program's structure (and its scaling) for re-solves."""
@@ -258,6 +272,14 @@ class PersistentSolver:
     program: ConicProgram
     polish: bool = True
 
+    def loosen(self, gap: float | None) -> None:
+        """Stop later solves at the looser tolerance ``gap`` (``None``: the usual ones again).
+
+        For a caller that refines every answer to the exact optimum and certifies it
+        (docs/design.md §30.7); the default (a backend that maps no tolerance) ignores it.
+        """
+        return None
+
     def update(
         self,
         A: object | None = None,
@@ -291,6 +313,23 @@ class PersistentSolver:
     def solve(self) -> RawResult:
         """The answer (:class:`RawResult`) of :attr:`program` as last updated."""
         raise NotImplementedError
+
+    def multipliers(self, rows: slice) -> tuple[np.ndarray | None, float]:
+        """The duals ``z`` of ``rows`` of an unpolished solve of :attr:`program`, and its time [s].
+
+        In the program's own units; ``None`` unless the solver claims an optimum (at full or
+        reduced accuracy) with finite duals.  What a caller needs that refines the answer
+        from these multipliers itself (docs/design.md §30.7).
+        """
+        polish, self.polish = self.polish, False
+        try:
+            raw = self.solve()
+        finally:
+            self.polish = polish
+        if raw.claimed != "optimal" or raw.z is None:
+            return None, raw.solve_time_s
+        y = np.asarray(raw.z, dtype=float)[rows].copy()
+        return (y if np.isfinite(y).all() else None), raw.solve_time_s
 
 
 def csc_with_values(M: sp.csc_matrix, values: np.ndarray) -> sp.csc_matrix:
@@ -346,6 +385,7 @@ class ScaledPersistent(PersistentSolver):
         self._afac = self._scaling.a_factors(program.A)
         sc = self._scaling
         self._dd = sc.p_factors(program.P) / (sc.cost * sc.beta**2)  # D_i D_j per nonzero
+        self._q_zero = not program.q.any()  # (a zero q scales to zero: never re-sent)
 
     def update(self, A=None, b=None, q=None, P=None) -> None:
         """As :meth:`PersistentSolver.update`.
@@ -392,6 +432,11 @@ class ScaledPersistent(PersistentSolver):
             p.rows,
         )
         old = self._scaling
+        if b is not None and A is None and P is None and q is None:
+            self._new_rhs(old)  # (a new load: the common case, kept lean)
+            return
+        if q is not None:
+            self._q_zero = not self.program.q.any()
         if A is not None or P is not None:
             # new matrix values: new factors (O(nnz)); factors fitted to other values (a
             # column held at zero in one program and used in the next) mis-scale a program
@@ -426,6 +471,46 @@ class ScaledPersistent(PersistentSolver):
             )
         if kwargs:
             self._inner.update_values(**kwargs)
+
+    def _new_rhs(self, old: Scaling) -> None:
+        """:meth:`update_values` of a new ``b`` alone: ``β`` (and ``c``) refreshed.
+
+        ``D``, ``E`` and the matrices' values stay; the scaled ``b`` is sent, and ``q`` or
+        ``P`` only where their scaled values change (``q ≠ 0``, or ``c β²`` moved by rounding).
+        """
+        program = self.program
+        sc = self._scaling = old.with_rhs(program)
+        kwargs: dict[str, np.ndarray] = {"b": sc.b(program.b)}
+        if sc.cost * sc.beta != old.cost * old.beta and not self._q_zero:
+            kwargs["q"] = sc.q(program.q)
+        if sc.cost * sc.beta**2 != old.cost * old.beta**2:
+            kwargs["P"] = (
+                np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
+            )
+        self._inner.update_values(**kwargs)
+
+    def loosen(self, gap: float | None) -> None:
+        """As :meth:`PersistentSolver.loosen`, passed on to the inner solver."""
+        self._inner.loosen(gap)
+
+    def multipliers(self, rows: slice) -> tuple[np.ndarray | None, float]:
+        """As :meth:`PersistentSolver.multipliers`; only those rows are mapped back.
+
+        (No primal answer, objective or second scaling: an inner solver with
+        ``scaled_multipliers`` returns the scaled duals of ``rows`` alone.)
+        """
+        lean = getattr(self._inner, "scaled_multipliers", None)
+        if lean is None:
+            return super().multipliers(rows)
+        z, elapsed = lean(rows)
+        used = getattr(self._inner, "settings_used", None)
+        if used is not None:
+            self._backend.last_settings = dict(used)
+        if z is None:
+            return None, elapsed
+        sc = self._scaling
+        y = sc.row[rows] * np.asarray(z, dtype=float) / (sc.cost * sc.beta)
+        return (y if all(map(math.isfinite, y.tolist())) else None), elapsed
 
     def solve(self) -> RawResult:
         """The answer of :attr:`program` in its own units, polished (:func:`refined`).
