@@ -190,7 +190,9 @@ class Answers(Programs):
         limits' recession; ``mu_rec`` is found by the same search on that problem normalised by
         ``Σ fn = 1`` [N] (a compact set: attained).  An infimum only approached is approached along
         such directions, so ``mu_rec <= mu*``; it is the value reported when it lies in the bracket
-        (it is computed to full accuracy, unlike the blown-up bracket).
+        (it is computed to full accuracy, unlike the blown-up bracket).  When that search proves
+        that no squeeze exists (e.g. every contact has a finite ``fn_max``), ``None`` with
+        :attr:`no_squeeze` set: every ``F(mu)`` is then compact and the infimum attained.
         """
         prob = self.layout.problem
         contacts = tuple(
@@ -213,6 +215,7 @@ class Answers(Programs):
         out = search.run()
         self.out.solves += out.solves
         self.out.solve_time_s += out.solve_time_s
+        self.no_squeeze = out.status == "infeasible"
         if out.status != "optimal":
             return None
         return search.hi
@@ -227,7 +230,7 @@ class Answers(Programs):
         out = self.out
         lo = self.lo
         rec = self._recession_level()
-        if (
+        if self.no_squeeze or (  # (no squeeze: every F(mu) compact, the infimum attained)
             rec is not None
             and rec - self.lo > self.width()
             and self.trial(0.5 * (self.lo + min(rec, self.hi))) is True

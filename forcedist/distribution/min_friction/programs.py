@@ -41,6 +41,7 @@ class Programs:
         self.x_hi: np.ndarray | None = None
         self.cert_mu = 0.0
         self.attained = False  # proven: a distribution below the recession level exists
+        self.no_squeeze = False  # proven: no squeeze exists (every F(mu) compact)
         self.conflict = False  # a certificate proved a level above hi
         self._trial_rows: dict[str, slice] = {}  # the named rows of the last margin trial
 
