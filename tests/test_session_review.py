@@ -4,17 +4,23 @@
   so the infimum is attained; the attainment test (``ATTAIN_RATIO``) alone must not answer
   ``not_attained`` ("set fn_max", which is set) where no squeeze exists at all
   (docs/design.md §17).
+- ``max_margin`` after a refuted empty verdict searches again (``REFUTED_TOL``): the
+  history keeps both searches' verdicts, as the solve count does (docs/design.md §26).
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import forcedist as fd
+from forcedist.distribution.margin import max_margin
 from forcedist.distribution.min_friction import params
+
+DATA = Path(__file__).parent / "data"
 
 
 def _leaning_fingers(tmp_path, fn_max: float) -> fd.DistributionProblem:
@@ -52,3 +58,21 @@ def test_bounded_normal_forces_attain_the_least_friction(tmp_path, fn_max):
     assert sol.info.get("tau") is not None
     taus = sol.info["tau"]
     assert taus[1] < params.ATTAIN_RATIO * taus[0]
+
+
+def test_a_refuted_search_keeps_every_verdict_in_the_history():
+    """``info["history"]`` lists every verdict of the level search (max_margin's module
+    docstring) and ``info["solves"]`` counts the solves of both searches after a refuted
+    verdict (docs/design.md §26): the first search's verdicts, including the refuted one,
+    stay in the history, each search at 1-2 solves a verdict plus its least-norm solves.
+    """
+    problem = fd.load_problem(DATA / "fuzz_max_margin_unattained.toml")
+    sol = fd.solve(problem, objective="max_margin")
+    assert sol.status == "not_attained" and "called empty" in sol.message
+    hist = sol.info["history"]
+    first = [h for h in hist if "gap_tolerance" not in h]
+    again = [h for h in hist if h.get("gap_tolerance") == max_margin.REFUTED_TOL]
+    assert first and again and len(first) + len(again) == len(hist)
+    # the first search proved a level empty that a distribution then exceeded
+    assert any(not h["feasible"] and not h.get("undecided") for h in first)
+    assert len(hist) <= sol.info["solves"] <= 2 * len(hist) + 6

@@ -13,7 +13,7 @@ levels, each fixed ``LEX_FIX`` rad below its value before the next), ``algorithm
 ``step`` [rad] and ``tol`` [rad] (the search: :func:`forcedist.margin.search_margin`).
 Results: ``margin_level = s*`` [rad], ``Solution.margins`` [rad], ``Solution.extra["binding"]``
 (contacts whose margin constraint is active) and ``Solution.info["history"]`` (every
-verdict of the level search, ``"undecided"`` marked).
+verdict of the level search, ``"undecided"`` and a re-search's ``"gap_tolerance"`` marked).
 
 The fast method, its convergence and the warm re-solves of :class:`~forcedist.Distributor`:
 docs/design.md §26.
@@ -111,6 +111,10 @@ class MaxMargin(Objective):
                 out.solves + tight.solves,
                 (out.solve_time_s + tight.solve_time_s),
             )
+            # every verdict of both searches, the second's marked with its tolerance
+            again.values["history"] = list(out.values.get("history", [])) + [
+                {**h, "gap_tolerance": REFUTED_TOL} for h in again.values.get("history", [])
+            ]
             if again.status in ("optimal", "not_attained"):
                 again.message = _join(
                     again.message,
