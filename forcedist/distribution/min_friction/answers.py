@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ...certificate import Certificate, find_certificate, verify_certificate
+from ...certificate import CERT_REACH, Certificate, find_certificate, verify_certificate
 from ...layout import Layout, LinearForceConstraint
+from ...verify import load_scale
 from ..body import Body
 from ..objective import Outcome
 from .levels import certified_level
@@ -215,7 +216,11 @@ class Answers(Programs):
         out = search.run()
         self.out.solves += out.solves
         self.out.solve_time_s += out.solve_time_s
-        self.no_squeeze = out.status == "infeasible"
+        # infeasible: no squeeze within the certificate's reach (Σ ||d_k|| <= CERT_REACH F,
+        # docs/design.md §14), which holds every squeeze of the cones of mu <= hi (Σ ||d_k||
+        # <= sqrt(1 + hi²) at Σ fn = 1; a margin of 1e3 for torsion and rounding)
+        reach = 1e-3 * CERT_REACH * load_scale(search.layout)
+        self.no_squeeze = out.status == "infeasible" and math.hypot(1.0, self.hi) <= reach
         if out.status != "optimal":
             return None
         return search.hi
