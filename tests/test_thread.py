@@ -1024,3 +1024,58 @@ def test_rolling_search_on_seeded_deep_starts(rolling):
         merged += a.merges > 0
         _distinct_or_refused(rolling, a)
     assert merged >= 2
+
+
+def test_the_top_end_rim_is_an_edge():
+    """The bolt's top end meets its thread in a rim, a kink of the bolt surface: a contact
+    there is an ``edge`` (the segment of the half-turn tests touches the nut flanks with it);
+    the end face's inside is not.
+    """
+    th = 0.3
+    r = float(HALF_GEO.bolt_radius(np.asarray(th), np.asarray(HALF_GEO.length)))
+    rim = np.array([r * math.cos(th), r * math.sin(th), HALF_GEO.length])
+    assert HALF_GEO.bolt_feature(rim, 1e-8) == ("bolt_top", True)
+    assert HALF_GEO.bolt_feature(np.array([0.0, 0.0, HALF_GEO.length]), 1e-8) == ("bolt_top", False)
+
+
+def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
+    """Step 3 ends when the centre of mass stops descending *on the rolled path* (the
+    rolled pivots move the axis, so the lowest point about one axis is not that of the
+    path).  The M8 start at 1° roll once rolled 30° over the countersink rim with its
+    centre of mass rising by 0.9 mm and its tip 0.8 mm above the nut, and was reported as
+    toppling (``unstable_two_point``); now no increment raises the centre of mass and the
+    tip stays in the entry.
+    """
+    from forcedist.thread.search import PHI_MAX
+
+    a = analyse_start(rolling, Start(math.radians(1.0), 0.0, 0.0), MU, MASS, PUSH)
+    assert a.state != "search_failed", a.failure
+    two = [h for h in a.history if h.state == "unstable_two_point"][-1]
+    assert a.pose is not None and a.pose.t[2] < 0.0
+    assert a.history[-1].com[2] <= two.com[2] + 1e-9
+    assert a.history[-1].angle < PHI_MAX / 10
+    _distinct_or_refused(rolling, a)
+
+
+@pytest.mark.slow
+def test_rolling_search_re_reads_a_stalled_flat_valley():
+    """A half-turn segment start (the 20th of the slow test's seed) whose step-3 close
+    stalled 89 nm deep and was refused: a move's minima, searched again at the base pose,
+    lay lower than the base's (its pattern search had stopped above the bottom of a flat
+    flank valley), so no move could look better.  The close now restarts from the base with
+    the lower minima and the start reaches a state with every contact within
+    ``DEPTH_TOL · P``.
+    """
+    from forcedist.thread.search import Searcher
+
+    s = Searcher(HALF_GEO, 0.5, pivot="roll")
+    st = Start(
+        0.001380876974403042,
+        0.0002763315474124677,
+        5.428140998059956,
+        (1.0188040756901338e-06, 1.8201062698119365e-06),
+        0.003920104668858747,
+    )
+    a = analyse_start(s, st, MU, MASS, PUSH)
+    assert a.state == "stable_three_point", a.failure
+    _distinct_or_refused(s, a)

@@ -347,6 +347,9 @@ def _rolling_search(
     def com_stop(at: Pose, centre: np.ndarray, a: np.ndarray) -> float:
         return _com_min_angle(at.apply(com_b), centre, a)
 
+    def com_height(at: Pose) -> float:
+        return float(at.apply(com_b)[2])
+
     pivots, merges = [c1.point], 0
     while True:
         if len(pivots) == 1:
@@ -393,7 +396,7 @@ def _rolling_search(
             a = a / float(np.linalg.norm(a))
             return piv[0], (a if float(a @ sense) >= 0.0 else -a)
 
-        turn = searcher.roll_until_contact(pose, pivots, axis3, PHI_MAX, com_stop)
+        turn = searcher.roll_until_contact(pose, pivots, axis3, PHI_MAX, com_stop, com_height)
         path.extend(_com_path(turn.poses, com_b, path_points))
         if turn.end == "failed":
             return _failed(start, turn, history, path, "step 3")

@@ -3,8 +3,10 @@
 - ``thread/start``: one start of ``problems/thread_m8_three_point.toml`` — the whole
   analysis (lowering, two pivots, exact refinement, force view) against the baseline of
   one coal distance query of the two meshes at the first-contact pose.
-- ``thread/driver``: the same start searched with the default mesh driver against the
-  exact driver (interleaved), target at most 1.5 times.
+- ``thread/driver``: the same start searched with fixed pivots by the mesh driver against
+  the exact driver (interleaved; the driver matters only there), target at most 1.5 times.
+- ``thread/pivot``: the same start searched with the opt-in rolling pivots against the
+  default fixed pivots (interleaved), target at most 5 times.
 """
 
 from __future__ import annotations
@@ -57,8 +59,10 @@ def case_start(repeat: int) -> list[BenchRow]:
     return with_ratios(rows, BASELINE, {ROUTE: "<= 2000x"})
 
 
-EXACT = "analyse_start, driver='exact' (baseline)"
-MESH = "analyse_start, driver='mesh' (default)"
+EXACT = "analyse_start, pivot='fixed', driver='exact' (baseline)"
+MESH = "analyse_start, pivot='fixed', driver='mesh' (default driver)"
+FIXED = "analyse_start, pivot='fixed' (default, baseline)"
+ROLL = "analyse_start, pivot='roll' (opt-in)"
 
 
 @CASES.case("thread/driver")
@@ -68,8 +72,8 @@ def case_driver(repeat: int) -> list[BenchRow]:
     start = p.start
     if start is None:
         return []
-    mesh = searcher_for(p.geometry, p.mesh_deflection_deg)
-    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact")
+    mesh = Searcher(p.geometry, p.mesh_deflection_deg, driver="mesh", pivot="fixed")
+    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact", pivot="fixed")
     n = max(repeat // 50, 2)
     times = time_interleaved(
         {
@@ -81,3 +85,25 @@ def case_driver(repeat: int) -> list[BenchRow]:
     )
     rows = [row("thread/driver", name, t) for name, t in times.items()]
     return with_ratios(rows, EXACT, {MESH: "<= 1.5x"})
+
+
+@CASES.case("thread/pivot")
+def case_pivot(repeat: int) -> list[BenchRow]:
+    """Median time of one start's analysis with rolling pivots against fixed pivots."""
+    p = load_problem(PROBLEMS / "thread_m8_three_point.toml", ThreadProblem)
+    start = p.start
+    if start is None:
+        return []
+    fixed = searcher_for(p.geometry, p.mesh_deflection_deg)
+    roll = Searcher(p.geometry, p.mesh_deflection_deg, pivot="roll")
+    n = max(repeat // 50, 2)
+    times = time_interleaved(
+        {
+            FIXED: lambda: analyse_start(fixed, start, p.mu, p.mass, p.push),
+            ROLL: lambda: analyse_start(roll, start, p.mu, p.mass, p.push),
+        },
+        n,
+        warmup=1,
+    )
+    rows = [row("thread/pivot", name, t) for name, t in times.items()]
+    return with_ratios(rows, FIXED, {ROLL: "<= 5x"})

@@ -197,8 +197,8 @@ class ThreadGeometry:
     def bolt_feature(self, x: np.ndarray, tol: float = 1e-9) -> tuple[str, bool]:
         """Feature of a bolt surface point (bolt frame) and whether it lies on an edge.
 
-        An edge is a kink of ``R_b`` (crest, root or chamfer edge) or the tip's rim, found
-        by the active piece changing within ``tol`` [m]... of ``z``.
+        An edge is a kink of ``R_b`` (crest, root or chamfer edge), the tip's rim or the top
+        end's rim, found by the active piece changing within ``tol`` [m]... of ``z``.
         """
         r = math.hypot(x[0], x[1])
         th = math.atan2(x[1], x[0])
@@ -206,7 +206,8 @@ class ThreadGeometry:
         if z <= tol and r < self.r_tip - tol:
             return "bolt_tip", False
         if z >= self.length - tol:
-            return "bolt_top", False
+            rim = float(self.bolt_radius(np.asarray(th), np.asarray(self.length)))
+            return "bolt_top", r >= rim - tol
         pieces = {self._bolt_piece(th, z + dz) for dz in (-4 * tol, 4 * tol)}
         piece = self._bolt_piece(th, z)
         edge = len(pieces) > 1 or z <= tol

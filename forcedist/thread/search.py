@@ -94,8 +94,8 @@ FD_STEP = 1e-8
 """Twist step [m] of those differences (:meth:`Searcher._numeric_rows`)."""
 PIVOTS = ("fixed", "roll")
 """How the rotations treat their pivots: fixed (the default: new contacts beyond
-``EXCLUDE · P``) or rolling (opt-in: new contacts are distinct local minima of the exact
-gap)."""
+``EXCLUDE · P``, the pivots' neighbourhoods' penetration ignored) or rolling (opt-in: new
+contacts are distinct local minima of the exact gap)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 NEAR = 3.0
@@ -295,10 +295,11 @@ class Searcher:
         ``driver`` has no effect there (docs/design.md §33).
     pivot
         ``"fixed"`` (default): the rotations turn about fixed pivots and a new contact lies
-        beyond ``EXCLUDE · P``; ``"roll"`` (opt-in): the pivots roll
-        (:meth:`roll_until_contact`), pivots whose valleys merge are one contact
-        (:meth:`merged`), and a new contact is a distinct local minimum of the exact gap;
-        a start it cannot close within ``DEPTH_TOL · P`` is refused (docs/design.md §33).
+        beyond ``EXCLUDE · P`` (the pivots' neighbourhoods may penetrate, by up to tens of
+        µm); ``"roll"`` (opt-in): the pivots roll (:meth:`roll_until_contact`), pivots
+        whose valleys merge are one contact (:meth:`merged`), and a new contact is a
+        distinct local minimum of the exact gap; a start it cannot close within
+        ``DEPTH_TOL · P`` is refused (docs/design.md §33).
     """
 
     def __init__(
@@ -940,6 +941,16 @@ class Searcher:
                 if worst >= float(np.max(np.abs(g0))):  # no better: halve the move, retry
                     used -= 0.5 * float(np.linalg.norm(xi))
                     halved += 1
+                    if numeric and halved >= FD_AFTER:
+                        # the difference rows stall too: were the base's minima its valleys'
+                        # lowest points?  The moves' minima, searched again at the base, may
+                        # lie lower (a flat valley whose search stalled above its bottom, so
+                        # that no move could look better): then the base's gaps were misread,
+                        # and the correction starts again from the base with the lower ones
+                        again = self._pivot_gaps(base, params, nparams, nut_side, walk)
+                        if np.any(again < g0 - ROLL_TOL):
+                            pose, last, factor, halved = base, None, np.ones(len(pivots)), 0
+                            continue
                     if halved >= FD_AFTER and not numeric:
                         # the one-sided gradients mislead (an edge across an edge): from
                         # the base, take the slopes by differences of the re-found minima
@@ -1003,18 +1014,9 @@ class Searcher:
         [m] (``ξ = (v, L ω)`` about ``centre``); the differences over the step are the
         rows.  Used when the one-sided gradients mislead (docs/design.md §33).
         """
-        h_nut = SIDE_H0 * self.geo.pitch
 
         def gaps(at: Pose) -> np.ndarray:
-            out = []
-            for j, q in enumerate(params):
-                if nut_side[j]:
-                    n0, n1 = float(nparams[j][0]), float(nparams[j][1])
-                    f = self.surface_min(at, n0, n1, h_nut, True, polish)
-                else:
-                    f = self.surface_min(at, float(q[0]), float(q[1]), polish=polish)
-                out.append(f[2])
-            return np.array(out)
+            return self._pivot_gaps(at, params, nparams, nut_side, polish)
 
         g0 = gaps(pose)
         cols = []
@@ -1023,6 +1025,30 @@ class Searcher:
             e[k] = FD_STEP
             cols.append((gaps(_twisted(pose, e, length, centre)) - g0) / FD_STEP)
         return np.column_stack(cols)
+
+    def _pivot_gaps(
+        self,
+        pose: Pose,
+        params: list[np.ndarray],
+        nparams: list[np.ndarray],
+        nut_side: np.ndarray,
+        polish: bool,
+    ) -> np.ndarray:
+        """Each pivot's gap [m] at ``pose``, shape ``(k,)``.
+
+        The local minimum on the pivot's side (:meth:`roll`), found by :meth:`surface_min`
+        from its bolt (or nut) parameters.
+        """
+        h_nut = SIDE_H0 * self.geo.pitch
+        out = []
+        for j, q in enumerate(params):
+            if nut_side[j]:
+                n0, n1 = float(nparams[j][0]), float(nparams[j][1])
+                f = self.surface_min(pose, n0, n1, h_nut, True, polish)
+            else:
+                f = self.surface_min(pose, float(q[0]), float(q[1]), polish=polish)
+            out.append(f[2])
+        return np.array(out)
 
     def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
         """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
@@ -1101,6 +1127,7 @@ class Searcher:
         axis_of: Callable[[Pose, list[np.ndarray]], tuple[np.ndarray, np.ndarray]],
         limit: float,
         stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
+        height_of: Callable[[Pose], float] | None = None,
     ) -> Turn:
         """Turn the bolt about its rolling pivots until a new contact appears.
 
@@ -1110,7 +1137,11 @@ class Searcher:
         gap ``<= 0`` outside the pivots' valleys (:meth:`touching`); the increment that
         meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
         angle from a pose at which the rotation stops anyway (the centre of mass's lowest
-        point); ``limit``: the largest total angle [rad].
+        point about the present axis); ``limit``: the largest total angle [rad].
+        ``height_of(pose)``: the height [m] that must descend along the rolled path (the
+        centre of mass's): an increment that raises it is halved, and when it still rises
+        at :data:`ROLL_MIN_STEP` the rotation ends ``"stop"`` there (the rolled pivots move
+        the axis, so the lowest point about one axis is not the lowest point of the path).
 
         Two pivots whose valleys merge after an increment (:meth:`merged`) are an overshoot
         first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
@@ -1197,20 +1228,30 @@ class Searcher:
                 at, piv = pose, [*pivots, point]
             poses[:] = [at]
             return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
+        ceiling = math.inf  # the increment that last had to be halved for the height
         while phi < limit - 1e-15:
-            step = min(max(0.5 * g / reach, coarse), limit - phi)
+            step = min(max(0.5 * g / reach, coarse), limit - phi, ceiling)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
             ending = stop <= step
             step = min(step, stop)
+            h0 = math.inf if height_of is None else height_of(state[0])
+
+            def rises(trial: tuple, h0: float = h0) -> bool:
+                return height_of is not None and height_of(trial[0]) > h0
+
             trial = advance(state, step)
-            # a smaller increment rolls less (and a merge may be an overshoot)
-            while (trial is None or merges(trial)) and step > ROLL_MIN_STEP:
+            # a smaller increment rolls less (a merge may be an overshoot, and a rise of
+            # the centre of mass means its lowest point on the path lies within the step)
+            while (trial is None or merges(trial) or rises(trial)) and step > ROLL_MIN_STEP:
                 step, ending = 0.5 * step, False
+                ceiling = step if trial is not None and rises(trial) else ceiling
                 trial = advance(state, step)
             if trial is None:
                 return failed(state, phi, step)
             if merges(trial):
                 return merged_turn(phi + step, trial)
+            if rises(trial):  # the path's lowest point, to within ROLL_MIN_STEP
+                return end_turn(phi, *settle(state), None, "stop")
             g_t, point = test(phi + step, trial[0], trial[1])
             if point is not None:
                 lo, hi, hit = 0.0, step, (trial, point)
