@@ -976,14 +976,30 @@ def test_merged_pivots_are_one_contact(rh):
     assert len(kept) == 2 and kept[0] is a and kept[1] is up
 
 
-def test_rolling_search_merges_pivots_on_a_deep_start(rolling):
-    """``_deep_start(rng(6))``: in step 3 the two rolled pivots fall into one valley (before
-    the merge rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was
-    reported three-point on two identical contacts).  Now the merged pivot is one contact,
-    step 2 runs again about it, and the state found has distinct contacts within
-    ``DEPTH_TOL · P``.
+def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
+    """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
+    on the rolled path (a quasi-stable two-point state, distinct contacts within
+    ``DEPTH_TOL · P``), before its pivots meet.  Without that rule (the turn's ``height_of``
+    dropped) the two rolled pivots fall into one valley (before the merge rule both reached
+    z = -0.65 mm with depths equal to 1e-13 and the start was reported three-point on two
+    identical contacts): the merged pivot is one contact, step 2 runs again about it, and
+    the state found has distinct contacts within ``DEPTH_TOL · P``.
     """
-    a = analyse_start(rolling, _deep_start(np.random.default_rng(6), GEO), MU, MASS, PUSH)
+    from forcedist.thread.search import Searcher
+
+    st = _deep_start(np.random.default_rng(6), GEO)
+    a = analyse_start(rolling, st, MU, MASS, PUSH)
+    assert a.state == "quasi_stable_two_point" and a.restoring, a.failure
+    _distinct_or_refused(rolling, a)
+    turn = Searcher.roll_until_contact
+    monkeypatch.setattr(
+        Searcher,
+        "roll_until_contact",
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None: turn(
+            self, pose, pivots, axis_of, limit, stop_of
+        ),
+    )
+    a = analyse_start(rolling, st, MU, MASS, PUSH)
     assert a.merges >= 1
     states = [h.state for h in a.history]
     assert "one_point" in states[states.index("unstable_two_point") :]  # back to step 2
@@ -1010,20 +1026,21 @@ def test_contacts_in_one_valley_are_refused(rolling):
 @pytest.mark.slow
 def test_rolling_search_on_seeded_deep_starts(rolling):
     """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
-    distinct contacts within ``DEPTH_TOL · P`` or is refused; several really merge pivots.
-    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), all stable three-point
-    (every depth within 0.45 nm).
+    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured: 9 clear starts, 3
+    stable three-point (seeds 2, 5, 15) and 6 quasi-stable two-point (step 3 stops where
+    the centre of mass stops descending on the rolled path, before any pivots merge; without
+    that rule all 9 were three-point, 4 after merges), none refused.
     """
-    merged = 0
+    states = []
     for seed in range(16):
         try:
             st = _deep_start(np.random.default_rng(seed), GEO)
             a = analyse_start(rolling, st, MU, MASS, PUSH)
         except InputError:  # the tilted bolt overlaps the nut at its starting depth
             continue
-        merged += a.merges > 0
+        states.append(a.state)
         _distinct_or_refused(rolling, a)
-    assert merged >= 2
+    assert len(states) == 9 and "search_failed" not in states
 
 
 def test_the_top_end_rim_is_an_edge():
@@ -1063,8 +1080,8 @@ def test_rolling_search_re_reads_a_stalled_flat_valley():
     stalled 89 nm deep and was refused: a move's minima, searched again at the base pose,
     lay lower than the base's (its pattern search had stopped above the bottom of a flat
     flank valley), so no move could look better.  The close now restarts from the base with
-    the lower minima and the start reaches a state with every contact within
-    ``DEPTH_TOL · P``.
+    the lower minima and the start is answered (a quasi-stable two-point state, its centre
+    of mass at the rolled path's lowest point) with every contact within ``DEPTH_TOL · P``.
     """
     from forcedist.thread.search import Searcher
 
@@ -1077,5 +1094,5 @@ def test_rolling_search_re_reads_a_stalled_flat_valley():
         0.003920104668858747,
     )
     a = analyse_start(s, st, MU, MASS, PUSH)
-    assert a.state == "stable_three_point", a.failure
+    assert a.state in ("stable_three_point", "quasi_stable_two_point"), a.failure
     _distinct_or_refused(s, a)
