@@ -947,8 +947,8 @@ class Searcher:
                         # lie lower (a flat valley whose search stalled above its bottom, so
                         # that no move could look better): then the base's gaps were misread,
                         # and the correction starts again from the base with the lower ones
-                        again = self._pivot_gaps(base, params, nparams, nut_side, walk)
-                        if np.any(again < g0 - ROLL_TOL):
+                        reread = self._pivot_gaps(base, params, nparams, nut_side, walk)
+                        if np.any(reread < g0 - ROLL_TOL):
                             pose, last, factor, halved = base, None, np.ones(len(pivots)), 0
                             continue
                     if halved >= FD_AFTER and not numeric:
