@@ -976,14 +976,30 @@ def test_merged_pivots_are_one_contact(rh):
     assert len(kept) == 2 and kept[0] is a and kept[1] is up
 
 
-def test_rolling_search_merges_pivots_on_a_deep_start(rolling):
-    """``_deep_start(rng(6))``: in step 3 the two rolled pivots fall into one valley (before
-    the merge rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was
-    reported three-point on two identical contacts).  Now the merged pivot is one contact,
-    step 2 runs again about it, and the state found has distinct contacts within
-    ``DEPTH_TOL · P``.
+def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
+    """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
+    on the rolled path (a quasi-stable two-point state, distinct contacts within
+    ``DEPTH_TOL · P``), before its pivots meet.  Without that rule (the turn's ``height_of``
+    dropped) the two rolled pivots fall into one valley (before the merge rule both reached
+    z = -0.65 mm with depths equal to 1e-13 and the start was reported three-point on two
+    identical contacts): the merged pivot is one contact, step 2 runs again about it, and
+    the state found has distinct contacts within ``DEPTH_TOL · P``.
     """
-    a = analyse_start(rolling, _deep_start(np.random.default_rng(6), GEO), MU, MASS, PUSH)
+    from forcedist.thread.search import Searcher
+
+    st = _deep_start(np.random.default_rng(6), GEO)
+    a = analyse_start(rolling, st, MU, MASS, PUSH)
+    assert a.state == "quasi_stable_two_point" and a.restoring, a.failure
+    _distinct_or_refused(rolling, a)
+    turn = Searcher.roll_until_contact
+    monkeypatch.setattr(
+        Searcher,
+        "roll_until_contact",
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None: turn(
+            self, pose, pivots, axis_of, limit, stop_of
+        ),
+    )
+    a = analyse_start(rolling, st, MU, MASS, PUSH)
     assert a.merges >= 1
     states = [h.state for h in a.history]
     assert "one_point" in states[states.index("unstable_two_point") :]  # back to step 2
@@ -1010,17 +1026,73 @@ def test_contacts_in_one_valley_are_refused(rolling):
 @pytest.mark.slow
 def test_rolling_search_on_seeded_deep_starts(rolling):
     """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
-    distinct contacts within ``DEPTH_TOL · P`` or is refused; several really merge pivots.
-    Measured: 9 clear starts, 4 with merges (seeds 6, 9, 10, 14), all stable three-point
-    (every depth within 0.45 nm).
+    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured: 9 clear starts, 3
+    stable three-point (seeds 2, 5, 15) and 6 quasi-stable two-point (step 3 stops where
+    the centre of mass stops descending on the rolled path, before any pivots merge; without
+    that rule all 9 were three-point, 4 after merges), none refused.
     """
-    merged = 0
+    states = []
     for seed in range(16):
         try:
             st = _deep_start(np.random.default_rng(seed), GEO)
             a = analyse_start(rolling, st, MU, MASS, PUSH)
         except InputError:  # the tilted bolt overlaps the nut at its starting depth
             continue
-        merged += a.merges > 0
+        states.append(a.state)
         _distinct_or_refused(rolling, a)
-    assert merged >= 2
+    assert len(states) == 9 and "search_failed" not in states
+
+
+def test_the_top_end_rim_is_an_edge():
+    """The bolt's top end meets its thread in a rim, a kink of the bolt surface: a contact
+    there is an ``edge`` (the segment of the half-turn tests touches the nut flanks with it);
+    the end face's inside is not.
+    """
+    th = 0.3
+    r = float(HALF_GEO.bolt_radius(np.asarray(th), np.asarray(HALF_GEO.length)))
+    rim = np.array([r * math.cos(th), r * math.sin(th), HALF_GEO.length])
+    assert HALF_GEO.bolt_feature(rim, 1e-8) == ("bolt_top", True)
+    assert HALF_GEO.bolt_feature(np.array([0.0, 0.0, HALF_GEO.length]), 1e-8) == ("bolt_top", False)
+
+
+def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
+    """Step 3 ends when the centre of mass stops descending *on the rolled path* (the
+    rolled pivots move the axis, so the lowest point about one axis is not that of the
+    path).  The M8 start at 1° roll once rolled 30° over the countersink rim with its
+    centre of mass rising by 0.9 mm and its tip 0.8 mm above the nut, and was reported as
+    toppling (``unstable_two_point``); now no increment raises the centre of mass and the
+    tip stays in the entry.
+    """
+    from forcedist.thread.search import PHI_MAX
+
+    a = analyse_start(rolling, Start(math.radians(1.0), 0.0, 0.0), MU, MASS, PUSH)
+    assert a.state != "search_failed", a.failure
+    two = [h for h in a.history if h.state == "unstable_two_point"][-1]
+    assert a.pose is not None and a.pose.t[2] < 0.0
+    assert a.history[-1].com[2] <= two.com[2] + 1e-9
+    assert a.history[-1].angle < PHI_MAX / 10
+    _distinct_or_refused(rolling, a)
+
+
+@pytest.mark.slow
+def test_rolling_search_re_reads_a_stalled_flat_valley():
+    """A half-turn segment start (the 20th of the slow test's seed) whose step-3 close
+    stalled 89 nm deep and was refused: a move's minima, searched again at the base pose,
+    lay lower than the base's (its pattern search had stopped above the bottom of a flat
+    flank valley), so no move could look better.  The close now restarts from the base with
+    the lower minima and the start is answered (a quasi-stable two-point state, its centre
+    of mass at the rolled path's lowest point) with every contact within ``DEPTH_TOL · P``.
+    """
+    from forcedist.thread.search import Searcher
+
+    s = Searcher(HALF_GEO, 0.5, pivot="roll")
+    st = Start(
+        0.001380876974403042,
+        0.0002763315474124677,
+        5.428140998059956,
+        (1.0188040756901338e-06, 1.8201062698119365e-06),
+        0.003920104668858747,
+    )
+    a = analyse_start(s, st, MU, MASS, PUSH)
+    assert a.state in ("stable_three_point", "quasi_stable_two_point"), a.failure
+    _distinct_or_refused(s, a)
