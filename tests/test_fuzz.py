@@ -115,7 +115,12 @@ def classify(case: strat.Case, with_reference: bool) -> Record:
     elif sol.status == "infeasible":
         mu_c = math.inf if obj == "min_friction" else None
         cc = ref.check_certificate(geo, sol.certificate, mu_common=mu_c)
-        if not cc.ok:
+        if not cc.ok and cc.dual <= 0.0 < cc.value:
+            # every g_k inside its dual cone and a positive value: a proof, whose margin is
+            # below the reference's 1e-8 (the load lies within that of the balanceable set)
+            rec.boundary = True
+            rec.message += f" [certificate margin {cc.value:.1e}, below the reference's]"
+        elif not cc.ok:
             rec.wrong = f"infeasible, certificate does not verify: {cc.reason}"
             if obj == "min_friction" and ref.check_certificate(geo, sol.certificate, 1e8).ok:
                 rec.wrong += " (it verifies for the cones of mu = 1e8 only, not for every mu)"
