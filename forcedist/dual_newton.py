@@ -430,58 +430,73 @@ class _One:
         self.c = dn.c.tolist()
         self.m = m
         self.floor = 6e-13 * dn.h_scale  # >= 1e-13 tr(H): J_k <= I
-        # [Q | I]: the regularisation enters H through one more entry of J
-        self.Q = np.ascontiguousarray(np.concatenate([dn.Q, np.eye(6).reshape(36, 1)], axis=1))
+        # [Q | I] with atom-major columns (J00, J11, J22, J01, J02, J12 of each atom in
+        # turn): the regularisation enters H through one more entry of J
+        order = (np.arange(6)[None, :] * m + np.arange(m)[:, None]).ravel()
+        self.Q = np.ascontiguousarray(
+            np.concatenate([dn.Q[:, order], np.eye(6).reshape(36, 1)], axis=1)
+        )
+        self.atoms = list(zip(self.mu, self.k1, self.c, [u * u for u in self.mu], strict=True))
+        # [G | I]: ``g = G x + w`` as one product of the list ``x + w`` (no array sum)
+        self.Gw = np.ascontiguousarray(np.concatenate([dn.G, np.eye(6)], axis=1))
+
+
+_EYE = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+_ZERO3 = (0.0, 0.0, 0.0)
+_ZERO6 = (0.0,) * 6
 
 
 def _one_at(
-    one: _One, lam: np.ndarray, w: np.ndarray
+    one: _One, lam: np.ndarray, w: list[float]
 ) -> tuple[list[float], list[float], np.ndarray, float, list[float], float, float]:
     """The projection of :meth:`DualNewton._at`, atom by atom in Python (small layouts).
 
-    Returns ``v``, ``x(λ)`` (atom-major lists), ``∇φ = w + G x`` (6,),
-    ``p(x) = Σ c_k ||x_k||²``, ``J`` (a list of 6 m entries and a last one for the caller),
-    ``||∇φ||`` and ``||x||``.
+    ``w`` is the load as a list of six floats.  Returns ``v``, ``x(λ)`` (atom-major lists),
+    ``∇φ = w + G x`` (6,), ``p(x) = Σ c_k ||x_k||²``, ``J`` (a list of 6 m entries, atom by
+    atom, and a last one for the caller), ``||∇φ||`` and ``||x||``.  (``ndarray.dot`` rather than
+    ``@``, and ``[G | I]`` times the list ``x + w``: a few numpy calls fewer.)
     """
-    V = (one.Gva @ lam).tolist()
-    m = one.m
-    X = [0.0] * (3 * m)
-    J = [0.0] * (6 * m + 1)
+    V = one.Gva.dot(lam).tolist()
+    X: list[float] = []
+    J: list[float] = []
+    putx, putj = X.extend, J.extend
     p = xx = 0.0
-    mus, k1s, cs = one.mu, one.k1, one.c
     hypot = math.hypot
-    for k in range(m):
-        i = 3 * k
-        t1, t2, n = V[i], V[i + 1], V[i + 2]
-        mu = mus[k]
+    v = iter(V)
+    for (mu, k1, c, mm), t1, t2, n in zip(one.atoms, v, v, v, strict=False):
         s = hypot(t1, t2)
         if s <= mu * n:  # inside: x = v, J = I
-            X[i], X[i + 1], X[i + 2] = t1, t2, n
-            J[k] = J[m + k] = J[2 * m + k] = 1.0
+            putx((t1, t2, n))
+            putj(_EYE)
             q = t1 * t1 + t2 * t2 + n * n
-            p += cs[k] * q
+            p += c * q
             xx += q
         elif mu * s <= -n:  # in the polar cone: x = 0, J = 0
-            continue
+            putx(_ZERO3)
+            putj(_ZERO6)
         else:  # the boundary ray (s > 0 here)
-            k1 = k1s[k]
             beta = (mu * s + n) * k1
             u1, u2 = t1 / s, t2 / s
             bm = beta * mu
-            X[i], X[i + 1], X[i + 2] = bm * u1, bm * u2, beta
+            putx((bm * u1, bm * u2, beta))
             q = bm * bm + beta * beta
-            p += cs[k] * q
+            p += c * q
             xx += q
             k2 = bm / s
             a1, a2 = mu * u1, mu * u2
-            J[k] = k1 * a1 * a1 + k2 * (1.0 - u1 * u1)
-            J[m + k] = k1 * a2 * a2 + k2 * (1.0 - u2 * u2)
-            J[2 * m + k] = k1
-            J[3 * m + k] = (k1 * mu * mu - k2) * u1 * u2
-            J[4 * m + k] = k1 * a1
-            J[5 * m + k] = k1 * a2
-    g = one.Ga @ X + w
-    return V, X, g, p, J, math.sqrt(float(g @ g)), math.sqrt(xx)
+            putj(
+                (
+                    k1 * a1 * a1 + k2 * (1.0 - u1 * u1),
+                    k1 * a2 * a2 + k2 * (1.0 - u2 * u2),
+                    k1,
+                    (k1 * mm - k2) * u1 * u2,
+                    k1 * a1,
+                    k1 * a2,
+                )
+            )
+    J.append(0.0)
+    g = one.Gw.dot(X + w)
+    return V, X, g, p, J, math.sqrt(g.dot(g)), math.sqrt(xx)
 
 
 def _dposv() -> Any:
@@ -509,11 +524,12 @@ def _iterate_one(
     dn: DualNewton, one: _One, posv: Any, w: np.ndarray, lam0: np.ndarray
 ) -> OneResult | None:
     m = one.m
-    w0, w1, w2, w3, w4, w5 = w.tolist()
+    wl = w.tolist()
+    w0, w1, w2, w3, w4, w5 = wl
     wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5)
     lam = np.array(lam0, dtype=float)
-    lam_top = math.sqrt(float(lam @ lam)) + dn.lam_unit * wn + 1e-300
-    V, X, g, p, J, res, xx = _one_at(one, lam, w)
+    lam_top = math.sqrt(lam.dot(lam)) + dn.lam_unit * wn + 1e-300
+    V, X, g, p, J, res, xx = _one_at(one, lam, wl)
     Q, norm_G, floor = one.Q, dn.norm_G, one.floor
     top2 = (DIVERGED * lam_top) ** 2
     reg = 0.0
@@ -524,12 +540,12 @@ def _iterate_one(
             break
         if it >= ONE_MAX_ITER or not math.isfinite(res):
             return None
-        if it >= 4 and float(lam @ lam) > top2:
+        if it >= 4 and lam.dot(lam) > top2:
             return None  # an unbounded dual: most likely an infeasible load
         it += 1
         rel = min(1.0, res / scale) if scale > 0.0 else 1.0
         J[-1] = floor + reg * dn.h_scale * rel + 1e-300
-        H = (Q @ J).reshape(6, 6)  # H + (floor + LM) I
+        H = Q.dot(J).reshape(6, 6)  # H + (floor + LM) I
         _, step, info = posv(H, g)
         if info != 0:
             step = np.linalg.lstsq(H, g, rcond=None)[0]
@@ -538,13 +554,13 @@ def _iterate_one(
         accepted = False
         for _ls in range(30):
             trial = lam + step if t == 1.0 else lam + t * step
-            Vt, Xt, gt, pt, Jt, rt, xt = _one_at(one, trial, w)
+            Vt, Xt, gt, pt, Jt, rt, xt = _one_at(one, trial, wl)
             ok = rt <= (1.0 - ARMIJO * t) * res  # (a falling residual, or Armijo on φ)
             if not ok:
                 if slope != slope:
-                    slope = float(g @ step)
-                phi = float(lam @ w) - p
-                ok = float(trial @ w) - pt >= phi + ARMIJO * t * slope - 1e-14 * (abs(phi) + 1.0)
+                    slope = float(g.dot(step))
+                phi = float(lam.dot(w)) - p
+                ok = float(trial.dot(w)) - pt >= phi + ARMIJO * t * slope - 1e-14 * (abs(phi) + 1.0)
             if ok:
                 lam, V, X, g, p, J, res, xx = trial, Vt, Xt, gt, pt, Jt, rt, xt
                 accepted = True
