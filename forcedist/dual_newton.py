@@ -523,7 +523,6 @@ _DPOSV: list[Any] = [None]
 def _iterate_one(
     dn: DualNewton, one: _One, posv: Any, w: np.ndarray, lam0: np.ndarray
 ) -> OneResult | None:
-    m = one.m
     wl = w.tolist()
     w0, w1, w2, w3, w4, w5 = wl
     wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5)
@@ -573,19 +572,21 @@ def _iterate_one(
             if reg > LM_MAX:
                 return None
     # certify: the dual cones and complementarity (equilibrium: above)
-    cs, mus = one.c, one.mu
     xz = 0.0
     p = 0.0
-    for k in range(m):
-        i = 3 * k
-        x1, x2, x3 = X[i], X[i + 1], X[i + 2]
-        c2 = 2.0 * cs[k]
-        z1, z2, z3 = c2 * (x1 - V[i]), c2 * (x2 - V[i + 1]), c2 * (x3 - V[i + 2])
-        zsize = math.sqrt(z1 * z1 + z2 * z2 + z3 * z3) + c2 * math.sqrt(x1 * x1 + x2 * x2 + x3 * x3)
-        if not mus[k] * math.hypot(z1, z2) <= z3 + DUAL_RTOL * (zsize + 1e-300):
+    sqrt, hypot = math.sqrt, math.hypot
+    xs, vs = iter(X), iter(V)
+    for (mu, _, c, _), x1, x2, x3, v1, v2, v3 in zip(
+        one.atoms, xs, xs, xs, vs, vs, vs, strict=False
+    ):
+        c2 = 2.0 * c
+        z1, z2, z3 = c2 * (x1 - v1), c2 * (x2 - v2), c2 * (x3 - v3)
+        xq = x1 * x1 + x2 * x2 + x3 * x3
+        zsize = sqrt(z1 * z1 + z2 * z2 + z3 * z3) + c2 * sqrt(xq)
+        if not mu * hypot(z1, z2) <= z3 + DUAL_RTOL * (zsize + 1e-300):
             return None
         xz += x1 * z1 + x2 * z2 + x3 * z3
-        p += cs[k] * (x1 * x1 + x2 * x2 + x3 * x3)
+        p += c * xq
     if not (p > 0.0 and math.isfinite(p)):
         return None
     gap = xz / p

@@ -34,6 +34,8 @@ FACTOR_LIMITS = (1e-8, 1e8)
 
 BETA_LIMITS = (1e-150, 1e150)
 """Bounds of ``β``, so that ``β²`` stays a finite float whatever the input."""
+FEW_ZERO_ROWS = 24
+"""Up to this many zero-cone rows ``β`` is taken on Python floats (a few numpy calls fewer)."""
 
 
 def _block_ids(program: ConicProgram) -> np.ndarray:
@@ -237,8 +239,27 @@ class Scaling:
         At least ``hint / max D`` where the program states its magnitude, so that variables of
         size ``hint`` reach the solver at size 1 or less.
         """
+        terms = self.__dict__.get("_zero_terms")
+        if (
+            terms is None
+            or terms[0] is not self.row
+            or terms[1] is not self.zero_rows
+            or terms[2] is not self.col
+            or terms[3] != hint
+        ):
+            terms = self._zero_terms(hint)
+        floor, idx, rz = terms[4], terms[5], terms[6]
+        if rz is not None:  # a few zero rows: the same products and maximum on floats
+            top = total = 0.0
+            for r, value in zip(rz, b.take(idx).tolist(), strict=True):
+                a = abs(r * value)
+                total += a
+                if a > top:
+                    top = a
+            top = max(top, floor)
+            if math.isfinite(total) and top > 0 and math.isfinite(top):
+                return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
         eb = np.abs(self.row * b)
-        floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
         biggest = np.maximum.reduce  # (ndarray.max, with its Python wrapper, costs more)
         zero = eb[self.zero_rows]
         top = max(float(biggest(zero)) if zero.size else 0.0, floor)
@@ -247,6 +268,20 @@ class Scaling:
             if not (top > 0 and math.isfinite(top)):
                 return 1.0
         return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
+
+    def _zero_terms(self, hint: float | None) -> tuple:
+        """What :meth:`_beta` reads per call, kept on this record and its copies.
+
+        Valid while ``row``, ``zero_rows`` and ``col`` are the same objects and ``hint`` the
+        same value (:meth:`with_rhs` copies share it).  ``rz``, the zero rows' ``E`` as
+        floats, only for at most :data:`FEW_ZERO_ROWS` rows.
+        """
+        floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
+        idx = np.flatnonzero(self.zero_rows)
+        rz = self.row[idx].tolist() if 0 < idx.size <= FEW_ZERO_ROWS else None
+        terms = (self.row, self.zero_rows, self.col, hint, floor, idx, rz)
+        object.__setattr__(self, "_zero_terms", terms)
+        return terms
 
     def with_rhs(self, program: ConicProgram) -> Scaling:
         """The same ``D``, ``E`` with ``β`` (and ``c``) refreshed for ``program``'s data.

@@ -47,7 +47,7 @@ POLISHES = ("dual-newton", "active-set")
 and :class:`~.distributor.Distributor`, docs/design.md §30.3)."""
 FAST_OBJECTIVES = ("min_norm", "track")
 """Objectives with the closed-form path (:mod:`.fastpath`, docs/design.md §30)."""
-START_GAP = 1e-6
+START_GAP = 1e-5
 """The interior-point stop (gap and feasibility tolerances) of a solve whose answer the dual
 Newton polish refines to the exact optimum and certifies (default solver settings only;
 a refused polish re-solves at the usual tolerances, docs/design.md §30.7)."""
