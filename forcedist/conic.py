@@ -236,6 +236,28 @@ def quad_form_upper(P: Any, x: np.ndarray) -> float:
     return float(2.0 * (x @ Px) - (P.diagonal() * x) @ x)
 
 
+def _upper_csc(P: Any, n: int) -> bool:
+    """Whether ``P`` is an (n, n) CSC matrix of sorted, upper-triangular, non-zero entries."""
+    if not (isinstance(P, sp.csc_matrix) and P.shape == (n, n) and P.has_sorted_indices):
+        return False
+    cols = np.repeat(np.arange(n), np.diff(P.indptr))
+    return bool((P.indices <= cols).all() and (P.data != 0.0).all())
+
+
+def diagonal_csc(d: np.ndarray) -> sp.csc_matrix:
+    """The diagonal matrix ``diag(d)`` (n, n) as CSC, its exact zeros not stored.
+
+    Built directly from its index arrays (a diagonal is its own upper triangle).
+    """
+    d = np.asarray(d, dtype=float).ravel()
+    n = d.shape[0]
+    keep = np.flatnonzero(d != 0.0).astype(np.int32)
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    if keep.size:
+        np.cumsum(d != 0.0, out=indptr[1:])
+    return sp.csc_matrix((d[keep], keep, indptr), shape=(n, n))
+
+
 @functools.lru_cache(maxsize=256)
 def _cone(kind: str, dim: int, alpha: float) -> Cone:
     """A shared (frozen) :class:`Cone`: a program of 10,000 atoms makes 10,000 equal ones."""
@@ -420,9 +442,14 @@ class ProgramBuilder:
             P_csc = sp.csc_matrix((self.num_vars, self.num_vars))
         elif isinstance(P, np.ndarray):
             P_csc = sp.csc_matrix(np.triu(P))  # dense: cheaper than a sparse triu
-        elif isinstance(P, sp.dia_matrix) and np.all(np.asarray(P.offsets) == 0):
-            P_csc = sp.csc_matrix(P)  # a diagonal is its own upper triangle
-            P_csc.eliminate_zeros()
+        elif (
+            isinstance(P, sp.dia_matrix)
+            and P.shape[0] == P.shape[1] == self.num_vars
+            and (np.all(np.asarray(P.offsets) == 0))
+        ):
+            P_csc = diagonal_csc(np.asarray(P.data, dtype=float).sum(axis=0)[: self.num_vars])
+        elif _upper_csc(P, self.num_vars):
+            P_csc = P  # (already its own upper triangle, e.g. diagonal_csc's)
         else:
             P_csc = sp.triu(P, format="csc")
             P_csc.eliminate_zeros()

@@ -162,9 +162,8 @@ class DualNewton:
         mu = np.array([a.mu for a in atoms], dtype=float)
         if not np.all(np.isfinite(mu) & (mu > 0.0)):
             return None
-        for ct in layout.contacts:
-            if ct.fn_min > 0.0 or np.isfinite(ct.fn_max):
-                return None
+        if any(ct.fn_min > 0.0 or ct.fn_max != math.inf for ct in layout.contacts):
+            return None  # (fn_max is a float, never nan: finite unless +inf)
         wd = layout.weight_diagonal()
         c = wd[0::3]
         if not np.all(np.isfinite(c) & (c > 0.0)):

@@ -209,11 +209,31 @@ class Layout:
         # sparse aggregate maps (row 3 i + j: component j of contact i)
         rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones((1, 1, 3), int)
         ccols = np.broadcast_to(cols[:, None, :], (na, 3, 3))
-        self.force_matrix = sp.csr_matrix(
-            (frames.ravel(), (rows.ravel(), ccols.ravel())), shape=(3 * n, self.nx)
-        )
         self._centres, self._rows, self._ccols = centres, rows, ccols
+        self.force_matrix = self._aggregate_csr(frames.ravel())
         self._dense: dict[str, np.ndarray] = {}
+
+    def _aggregate_csr(self, values: np.ndarray, extra: tuple | None = None) -> sp.csr_matrix:
+        """The CSR ``(3n, nx)`` map with ``values`` at the per-atom 3 x 3 blocks (atom order).
+
+        Built directly in CSR (no triplet conversion): the entries of row ``3 i + j`` are
+        those of contact ``i``'s atoms, in atom order, which is column order.  ``extra``:
+        further triplets ``(rows, cols, values)`` (a soft finger's torsion column).
+        """
+        r, c = self._rows.ravel(), self._ccols.ravel()
+        if extra is not None:
+            r, c = np.concatenate([r, extra[0]]), np.concatenate([c, extra[1]])
+            values = np.concatenate([values, extra[2]])
+        ordered = r.size < 2 or bool((r[1:] >= r[:-1]).all())
+        if not ordered or (extra is not None and r.size):
+            order = np.lexsort((c, r))
+            r, c, values = r[order], c[order], values[order]
+        shape = (3 * len(self.contacts), self.nx)
+        indptr = np.zeros(shape[0] + 1, dtype=np.int32)
+        np.cumsum(np.bincount(r, minlength=shape[0]), out=indptr[1:])
+        return sp.csr_matrix(
+            (np.ascontiguousarray(values, dtype=float), c.astype(np.int32), indptr), shape=shape
+        )
 
     @functools.cached_property
     def moment_matrix(self) -> sp.csr_matrix:
@@ -221,23 +241,29 @@ class Layout:
         ac = np.asarray(self.atom_contact, dtype=int)
         frames, soft, off = self._frames, self._soft, self.offsets
         rM = _cross_frames(self._positions - self._centres[ac], frames)
-        mr, mc, mv = [self._rows.ravel()], [self._ccols.ravel()], [rM.ravel()]
+        extra = None
         if soft.any():
             k = np.flatnonzero(soft)
-            mr.append((3 * ac[k][:, None] + np.arange(3)[None, :]).ravel())
-            mc.append(np.repeat(off[k] + 3, 3))
-            mv.append(frames[k, :, 2].ravel())
-        return sp.csr_matrix(
-            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))),
-            shape=(3 * self.n, self.nx),
-        )
+            extra = (
+                (3 * ac[k][:, None] + np.arange(3)[None, :]).ravel(),
+                np.repeat(off[k] + 3, 3),
+                frames[k, :, 2].ravel(),
+            )
+        return self._aggregate_csr(rM.ravel(), extra)
 
     @functools.cached_property
     def normal_matrix(self) -> sp.csr_matrix:
         """Sparse ``(n, nx)``: each contact's total normal force ``fn`` [N] (lazy)."""
-        ac = np.asarray(self.atom_contact, dtype=int)
+        # direct CSR: contact i's atoms are consecutive, in column order
         na = len(self.atoms)
-        return sp.csr_matrix((np.ones(na), (ac, self.offsets + 2)), shape=(self.n, self.nx))
+        indptr = np.zeros(self.n + 1, dtype=np.int32)
+        np.cumsum(
+            np.bincount(np.asarray(self.atom_contact, dtype=np.intp), minlength=self.n),
+            out=indptr[1:],
+        )
+        return sp.csr_matrix(
+            (np.ones(na), (self.offsets + 2).astype(np.int32), indptr), shape=(self.n, self.nx)
+        )
 
     @property
     def force_map(self) -> np.ndarray:

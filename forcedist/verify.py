@@ -484,8 +484,10 @@ def _bound_rows(layout: Layout) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
     """
     from .layout import linear_rows
 
-    lo = np.array([c.fn_min for c in layout.contacts])
-    hi = np.array([c.fn_max for c in layout.contacts])
+    lo = np.array([c.fn_min for c in layout.contacts], dtype=float)
+    hi = np.array([c.fn_max for c in layout.contacts], dtype=float)
+    if not layout.problem.constraints:  # (the contacts' fn alone: no sparse stacking)
+        return layout.normal_matrix.copy(), lo, hi
     M, c_lo, c_hi = linear_rows(layout)
     return (
         sp.vstack([layout.normal_matrix, sp.csr_matrix(M)], format="csr"),

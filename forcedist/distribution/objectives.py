@@ -19,7 +19,7 @@ import scipy.sparse as sp
 from .. import _validate as v
 from ..backends import Backend, RawResult
 from ..cones import cone_rows
-from ..conic import ConicProgram, ProgramBuilder
+from ..conic import ConicProgram, ProgramBuilder, diagonal_csc
 from ..errors import InputError
 from ..layout import Layout
 from ..solution import Solution
@@ -71,7 +71,7 @@ class MinNorm(Objective):
         """The admissible set with the objective ``Σ weight_i ||f_i||²`` [N²]."""
         b = ProgramBuilder(layout.nx)
         layout.add_admissible(b)
-        return b.build(sp.diags(2.0 * layout.weight_diagonal()), np.zeros(layout.nx))
+        return b.build(diagonal_csc(2.0 * layout.weight_diagonal()), np.zeros(layout.nx))
 
 
 @dataclass(frozen=True)
