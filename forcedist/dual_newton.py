@@ -104,14 +104,17 @@ class DualNewton:
         self.Gc = Gc
         self.cw = np.tile(self.c, 3)[:, None]  # (3m, 1)
         self.Gv = np.ascontiguousarray(-Gc.T / (2.0 * self.cw))  # v = Gv @ λ, (3m, 6)
-        self.norm_G = float(np.linalg.norm(G, 2)) if G.size else 0.0
+        sv_G = np.linalg.svd(G, compute_uv=False) if G.size else np.zeros(0)
+        self.norm_G = float(sv_G.max()) if G.size else 0.0  # (= np.linalg.norm(G, 2))
         self.k1 = 1.0 / (1.0 + self.mu**2)  # (m, 1)
-        # a λ per unit load: 2 ||(G W⁻¹ Gᵀ)⁺|| ~ 2 c / σ_min² (a scale for DIVERGED)
-        sv = (
-            np.linalg.svd(G / np.sqrt(np.repeat(self.c, 3)), compute_uv=False)
-            if G.size
-            else np.zeros(0)
-        )
+        # a λ per unit load: 2 ||(G W⁻¹ Gᵀ)⁺|| ~ 2 c / σ_min² (a scale for DIVERGED); with
+        # one weight for every atom the singular values are G's over sqrt(c) (one SVD)
+        if not G.size:
+            sv = sv_G
+        elif np.all(self.c == self.c[0]):
+            sv = sv_G / math.sqrt(float(self.c[0]))
+        else:
+            sv = np.linalg.svd(G / np.sqrt(np.repeat(self.c, 3)), compute_uv=False)
         small = float(sv[-1]) if len(sv) and sv[-1] > 0 else 1.0
         self.lam_unit = 2.0 / small**2
         # H (36, B) = Q (36, 6 m) @ [J00; J11; J22; J01; J02; J12] (6 m, B):

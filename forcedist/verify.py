@@ -162,7 +162,10 @@ def _static(layout: Layout) -> _Static:
 def _spread(layout: Layout) -> float:
     if not layout.atoms:
         return 1.0
-    pts = np.array([a.position for a in layout.atoms]) - layout.reference_point
+    positions = layout.__dict__.get("_positions")  # (the layout's own (na, 3) array)
+    if positions is None:
+        positions = np.array([a.position for a in layout.atoms])
+    pts = positions - layout.reference_point
     spread = float(np.max(np.linalg.norm(pts, axis=1)))
     gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
     spread = max(spread, float(gamma))
