@@ -236,6 +236,28 @@ def quad_form_upper(P: Any, x: np.ndarray) -> float:
     return float(2.0 * (x @ Px) - (P.diagonal() * x) @ x)
 
 
+def _csc_of_triplets(
+    rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]
+) -> sp.csc_matrix:
+    """The CSC matrix of triplets ``A[rows[j], cols[j]] += vals[j]``, sorted, summed.
+
+    Built directly from one sort and one count per column (no COO conversion); triplets
+    that repeat an entry take scipy's summing route.
+    """
+    order = np.lexsort((rows, cols))  # by column, then row
+    r, c = rows[order], cols[order]
+    if r.size > 1 and bool(((r[1:] == r[:-1]) & (c[1:] == c[:-1])).any()):
+        A = sp.csc_matrix((vals, (rows, cols)), shape=shape)
+        A.sum_duplicates()
+        A.sort_indices()
+        return A
+    big = max(shape[0], shape[1], r.size) >= np.iinfo(np.int32).max
+    itype = np.int64 if big else np.int32
+    indptr = np.zeros(shape[1] + 1, dtype=itype)
+    np.cumsum(np.bincount(c, minlength=shape[1]), out=indptr[1:])
+    return sp.csc_matrix((vals[order], r.astype(itype), indptr), shape=shape)
+
+
 def _upper_csc(P: Any, n: int) -> bool:
     """Whether ``P`` is an (n, n) CSC matrix of sorted, upper-triangular, non-zero entries."""
     if not (isinstance(P, sp.csc_matrix) and P.shape == (n, n) and P.has_sorted_indices):
@@ -410,16 +432,13 @@ class ProgramBuilder:
             B.append(blk.b)
             start += blk.height
         if blocks:
-            A = sp.csc_matrix(
-                (np.concatenate(V), (np.concatenate(R), np.concatenate(C))),
-                shape=(start, self.num_vars),
+            A = _csc_of_triplets(
+                np.concatenate(R), np.concatenate(C), np.concatenate(V), (start, self.num_vars)
             )
             b = np.concatenate(B)
         else:
             A = sp.csc_matrix((0, self.num_vars))
             b = np.zeros(0)
-        A.sum_duplicates()
-        A.sort_indices()
         return A, b, self._cones()
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray, list[Cone]]:

@@ -343,11 +343,14 @@ class Layout:
         else:
             mu_c = np.asarray(mu, dtype=float)
             mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
-        keys = [(m, a.torsion) for m, a in zip(mus, self.atoms, strict=True)]
+        keys = list(zip(mus, [a.torsion for a in self.atoms], strict=True))
         # atoms grouped by their (mu, torsion): one cached triplet pattern per group
-        groups: dict[tuple, list[int]] = {}
-        for k, key in enumerate(keys):
-            groups.setdefault(key, []).append(k)
+        groups: dict[tuple, Any] = {}
+        if na and keys.count(keys[0]) == na:  # (one group: every atom alike)
+            groups[keys[0]] = np.arange(na)
+        else:
+            for k, key in enumerate(keys):
+                groups.setdefault(key, []).append(k)
         height = {kind: np.zeros(na, dtype=int) for kind in ("zero", "nonneg", "soc")}
         patterns = {}
         for key, members in groups.items():
@@ -469,6 +472,8 @@ def _soc_dims(patterns: dict, keys: list) -> list[int]:
     per_key = {
         key: [h for kind, _, h in pattern if kind == "soc"] for key, pattern in patterns.items()
     }
+    if len(per_key) == 1:  # (every atom alike)
+        return next(iter(per_key.values())) * len(keys)
     return [h for key in keys for h in per_key[key]]
 
 

@@ -115,7 +115,6 @@ def solve_distribution(
     if kept is not None:  # the kept equilibration and Solution template (docs/design.md §30)
         if kept.scaling is None:
             kept.scaling = KeptScaling(kept.program)
-            kept.solved = SolvedKernel(kept.layout, name) if name in FAST_OBJECTIVES else None
         backend.check(program)
         polisher = _polisher(kept, name) if polish == "dual-newton" else None
         if polisher is not None:
@@ -125,8 +124,11 @@ def solve_distribution(
             if sol is not None:
                 return sol
         raw = backend.solve_kept(program, kept.scaling)
-        if kept.solved is not None:
-            sol = kept.solved.solution(layout, raw, program, backend)
+        if name in FAST_OBJECTIVES:  # (its Solution kernel made on first use)
+            solved = kept.solved
+            if solved is None:
+                solved = kept.solved = SolvedKernel(kept.layout, name)
+            sol = solved.solution(layout, raw, program, backend)
             if sol is not None:
                 return sol
     else:
