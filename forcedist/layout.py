@@ -176,13 +176,15 @@ class Layout:
     def __init__(self, problem: ContactProblem, wrench: np.ndarray | None = None) -> None:
         self.problem = problem
         self.contacts = problem.contacts
-        self.atoms: list[Atom] = []
-        self.atom_contact: list[int] = []
-        for i, c in enumerate(self.contacts):
-            for a in c.atoms():
-                self.atoms.append(a)
-                self.atom_contact.append(i)
+        per = [c.atoms() for c in self.contacts]
+        self.atoms: list[Atom] = [a for own in per for a in own]
         na = len(self.atoms)
+        counts = [len(own) for own in per]
+        self.atom_contact: list[int] = (
+            list(range(len(per)))
+            if counts.count(1) == len(counts)  # (one atom per contact)
+            else np.repeat(np.arange(len(per)), counts).tolist()
+        )
         sizes = np.array([a.size for a in self.atoms], dtype=int)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.nx = int(sizes.sum())

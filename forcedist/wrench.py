@@ -68,6 +68,11 @@ def gravity_wrench(
         ``[m g, (c - o) × m g]``, shape ``(6,)`` [N, N·m].
     """
     force = mass * np.asarray(gravity, dtype=float)
+    if force.shape == (3,) and np.shape(com) == np.shape(reference_point) == (3,):
+        # (np.cross's own operations on Python floats: the same numbers, a tenth the time)
+        r0, r1, r2 = (np.asarray(com, dtype=float) - reference_point).tolist()
+        f0, f1, f2 = force.tolist()
+        return np.array([f0, f1, f2, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0])
     return np.concatenate([force, np.cross(com - reference_point, force)])
 
 
