@@ -100,7 +100,7 @@ class _Entries:
         program whose values alone changed (a persistent solver's update, a margin level)
         costs one gather.
         """
-        C = sp.csc_matrix(M)
+        C = _csc(M)
         key = (C.shape, C.indices.shape[0], symmetric)
         for kept in _PATTERNS.get(key, ()):
             if np.array_equal(kept[0], C.indices) and np.array_equal(kept[1], C.indptr):
@@ -284,8 +284,7 @@ class Scaling:
 
     def apply(self, program: ConicProgram) -> ConicProgram:
         """The scaled program (same sparsity, same cones, same requested tolerance)."""
-        A = sp.csc_matrix(program.A)
-        P = sp.csc_matrix(program.P)
+        A, P = _csc(program.A), _csc(program.P)
         As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
         Ps = sp.csc_matrix((P.data * self.p_factors(P), P.indices, P.indptr), shape=P.shape)
         return ConicProgram(
@@ -307,6 +306,11 @@ class Scaling:
         out = type(raw).__new__(type(raw))  # a copy with the three fields replaced
         out.__dict__ = {**raw.__dict__, "x": x, "z": z, "objective": obj}
         return out
+
+
+def _csc(M: sp.spmatrix) -> sp.csc_matrix:
+    """``M`` as a CSC matrix: itself when it is one (only read here), else converted."""
+    return M if type(M) is sp.csc_matrix else sp.csc_matrix(M)
 
 
 def _cost(p_top: float, q: np.ndarray) -> float:
