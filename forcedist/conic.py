@@ -255,7 +255,8 @@ def _csc_of_triplets(
     itype = np.int64 if big else np.int32
     indptr = np.zeros(shape[1] + 1, dtype=itype)
     np.cumsum(np.bincount(c, minlength=shape[1]), out=indptr[1:])
-    return sp.csc_matrix((vals[order], r.astype(itype), indptr), shape=shape)
+    data = cast(Any, (vals[order], r.astype(itype), indptr))
+    return sp.csc_matrix(data, shape=shape)
 
 
 def _upper_csc(P: Any, n: int) -> bool:
@@ -468,7 +469,7 @@ class ProgramBuilder:
         ):
             P_csc = diagonal_csc(np.asarray(P.data, dtype=float).sum(axis=0)[: self.num_vars])
         elif _upper_csc(P, self.num_vars):
-            P_csc = P  # (already its own upper triangle, e.g. diagonal_csc's)
+            P_csc = cast(sp.csc_matrix, P)  # (already its own upper triangle: diagonal_csc's)
         else:
             P_csc = sp.triu(P, format="csc")
             P_csc.eliminate_zeros()
