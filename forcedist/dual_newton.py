@@ -120,13 +120,15 @@ class DualNewton:
         # H (36, B) = Q (36, 6 m) @ [J00; J11; J22; J01; J02; J12] (6 m, B):
         # Q's block (a, b) is g_ka g_kbᵀ / (2 c_k), symmetric pairs counted twice
         S = G.reshape(6, m, 3)  # S[:, k, a] = g_ka
-        blocks = []
-        for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
-            q = np.einsum("ik,jk->ijk", S[:, :, a], S[:, :, b]) / (2.0 * self.c)
+        Sa = [np.ascontiguousarray(S[:, :, a]) for a in range(3)]
+        c2 = 2.0 * self.c
+        self.Q = np.empty((36, 6 * m))
+        for p, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
+            q = np.multiply(Sa[a][:, None, :], Sa[b][None, :, :])  # (i, j, k) = g_ka,i g_kb,j
+            q /= c2
             if a != b:
                 q = q + q.transpose(1, 0, 2)
-            blocks.append(q.reshape(36, m))
-        self.Q = np.ascontiguousarray(np.concatenate(blocks, axis=1))
+            self.Q[:, p * m : (p + 1) * m] = q.reshape(36, m)
         # the size of H with every atom inside its cone: tr(Σ G_k G_kᵀ / (2 c_k)) / 6
         self.h_scale = float(np.sum(G * G / (2.0 * np.repeat(self.c, 3)))) / 6.0
 

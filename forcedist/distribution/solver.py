@@ -213,6 +213,15 @@ def _fields_of(cls: type) -> Callable[[Any], tuple]:
 
 def _arrays(items: tuple) -> tuple:
     """The bytes of every array field of ``items`` (dataclasses), in order."""
+    if not items:
+        return ()
+    kind = type(items[0])
+    if all(type(item) is kind for item in items):  # (one class: one getter for all)
+        get = _fields_of(kind)
+        nd = np.ndarray
+        return tuple(
+            [value.tobytes() for item in items for value in get(item) if isinstance(value, nd)]
+        )
     out: list[bytes] = []
     keep = out.append
     for item in items:
