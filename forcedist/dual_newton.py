@@ -104,26 +104,31 @@ class DualNewton:
         self.Gc = Gc
         self.cw = np.tile(self.c, 3)[:, None]  # (3m, 1)
         self.Gv = np.ascontiguousarray(-Gc.T / (2.0 * self.cw))  # v = Gv @ λ, (3m, 6)
-        self.norm_G = float(np.linalg.norm(G, 2)) if G.size else 0.0
+        sv_G = np.linalg.svd(G, compute_uv=False) if G.size else np.zeros(0)
+        self.norm_G = float(sv_G.max()) if G.size else 0.0  # (= np.linalg.norm(G, 2))
         self.k1 = 1.0 / (1.0 + self.mu**2)  # (m, 1)
-        # a λ per unit load: 2 ||(G W⁻¹ Gᵀ)⁺|| ~ 2 c / σ_min² (a scale for DIVERGED)
-        sv = (
-            np.linalg.svd(G / np.sqrt(np.repeat(self.c, 3)), compute_uv=False)
-            if G.size
-            else np.zeros(0)
-        )
+        # a λ per unit load: 2 ||(G W⁻¹ Gᵀ)⁺|| ~ 2 c / σ_min² (a scale for DIVERGED); with
+        # one weight for every atom the singular values are G's over sqrt(c) (one SVD)
+        if not G.size:
+            sv = sv_G
+        elif np.all(self.c == self.c[0]):
+            sv = sv_G / math.sqrt(float(self.c[0]))
+        else:
+            sv = np.linalg.svd(G / np.sqrt(np.repeat(self.c, 3)), compute_uv=False)
         small = float(sv[-1]) if len(sv) and sv[-1] > 0 else 1.0
         self.lam_unit = 2.0 / small**2
         # H (36, B) = Q (36, 6 m) @ [J00; J11; J22; J01; J02; J12] (6 m, B):
         # Q's block (a, b) is g_ka g_kbᵀ / (2 c_k), symmetric pairs counted twice
         S = G.reshape(6, m, 3)  # S[:, k, a] = g_ka
-        blocks = []
-        for a, b in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
-            q = np.einsum("ik,jk->ijk", S[:, :, a], S[:, :, b]) / (2.0 * self.c)
+        Sa = [np.ascontiguousarray(S[:, :, a]) for a in range(3)]
+        c2 = 2.0 * self.c
+        self.Q = np.empty((36, 6 * m))
+        for p, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
+            q = np.multiply(Sa[a][:, None, :], Sa[b][None, :, :])  # (i, j, k) = g_ka,i g_kb,j
+            q /= c2
             if a != b:
                 q = q + q.transpose(1, 0, 2)
-            blocks.append(q.reshape(36, m))
-        self.Q = np.ascontiguousarray(np.concatenate(blocks, axis=1))
+            self.Q[:, p * m : (p + 1) * m] = q.reshape(36, m)
         # the size of H with every atom inside its cone: tr(Σ G_k G_kᵀ / (2 c_k)) / 6
         self.h_scale = float(np.sum(G * G / (2.0 * np.repeat(self.c, 3)))) / 6.0
 
@@ -162,9 +167,8 @@ class DualNewton:
         mu = np.array([a.mu for a in atoms], dtype=float)
         if not np.all(np.isfinite(mu) & (mu > 0.0)):
             return None
-        for ct in layout.contacts:
-            if ct.fn_min > 0.0 or np.isfinite(ct.fn_max):
-                return None
+        if any(ct.fn_min > 0.0 or ct.fn_max != math.inf for ct in layout.contacts):
+            return None  # (fn_max is a float, never nan: finite unless +inf)
         wd = layout.weight_diagonal()
         c = wd[0::3]
         if not np.all(np.isfinite(c) & (c > 0.0)):

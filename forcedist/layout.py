@@ -176,13 +176,15 @@ class Layout:
     def __init__(self, problem: ContactProblem, wrench: np.ndarray | None = None) -> None:
         self.problem = problem
         self.contacts = problem.contacts
-        self.atoms: list[Atom] = []
-        self.atom_contact: list[int] = []
-        for i, c in enumerate(self.contacts):
-            for a in c.atoms():
-                self.atoms.append(a)
-                self.atom_contact.append(i)
+        per = [c.atoms() for c in self.contacts]
+        self.atoms: list[Atom] = [a for own in per for a in own]
         na = len(self.atoms)
+        counts = [len(own) for own in per]
+        self.atom_contact: list[int] = (
+            list(range(len(per)))
+            if counts.count(1) == len(counts)  # (one atom per contact)
+            else np.repeat(np.arange(len(per)), counts).tolist()
+        )
         sizes = np.array([a.size for a in self.atoms], dtype=int)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.nx = int(sizes.sum())
@@ -209,11 +211,31 @@ class Layout:
         # sparse aggregate maps (row 3 i + j: component j of contact i)
         rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones((1, 1, 3), int)
         ccols = np.broadcast_to(cols[:, None, :], (na, 3, 3))
-        self.force_matrix = sp.csr_matrix(
-            (frames.ravel(), (rows.ravel(), ccols.ravel())), shape=(3 * n, self.nx)
-        )
         self._centres, self._rows, self._ccols = centres, rows, ccols
+        self.force_matrix = self._aggregate_csr(frames.ravel())
         self._dense: dict[str, np.ndarray] = {}
+
+    def _aggregate_csr(self, values: np.ndarray, extra: tuple | None = None) -> sp.csr_matrix:
+        """The CSR ``(3n, nx)`` map with ``values`` at the per-atom 3 x 3 blocks (atom order).
+
+        Built directly in CSR (no triplet conversion): the entries of row ``3 i + j`` are
+        those of contact ``i``'s atoms, in atom order, which is column order.  ``extra``:
+        further triplets ``(rows, cols, values)`` (a soft finger's torsion column).
+        """
+        r, c = self._rows.ravel(), self._ccols.ravel()
+        if extra is not None:
+            r, c = np.concatenate([r, extra[0]]), np.concatenate([c, extra[1]])
+            values = np.concatenate([values, extra[2]])
+        ordered = r.size < 2 or bool((r[1:] >= r[:-1]).all())
+        if not ordered or (extra is not None and r.size):
+            order = np.lexsort((c, r))
+            r, c, values = r[order], c[order], values[order]
+        shape = (3 * len(self.contacts), self.nx)
+        indptr = np.zeros(shape[0] + 1, dtype=np.int32)
+        np.cumsum(np.bincount(r, minlength=shape[0]), out=indptr[1:])
+        return sp.csr_matrix(
+            (np.ascontiguousarray(values, dtype=float), c.astype(np.int32), indptr), shape=shape
+        )
 
     @functools.cached_property
     def moment_matrix(self) -> sp.csr_matrix:
@@ -221,23 +243,29 @@ class Layout:
         ac = np.asarray(self.atom_contact, dtype=int)
         frames, soft, off = self._frames, self._soft, self.offsets
         rM = _cross_frames(self._positions - self._centres[ac], frames)
-        mr, mc, mv = [self._rows.ravel()], [self._ccols.ravel()], [rM.ravel()]
+        extra = None
         if soft.any():
             k = np.flatnonzero(soft)
-            mr.append((3 * ac[k][:, None] + np.arange(3)[None, :]).ravel())
-            mc.append(np.repeat(off[k] + 3, 3))
-            mv.append(frames[k, :, 2].ravel())
-        return sp.csr_matrix(
-            (np.concatenate(mv), (np.concatenate(mr), np.concatenate(mc))),
-            shape=(3 * self.n, self.nx),
-        )
+            extra = (
+                (3 * ac[k][:, None] + np.arange(3)[None, :]).ravel(),
+                np.repeat(off[k] + 3, 3),
+                frames[k, :, 2].ravel(),
+            )
+        return self._aggregate_csr(rM.ravel(), extra)
 
     @functools.cached_property
     def normal_matrix(self) -> sp.csr_matrix:
         """Sparse ``(n, nx)``: each contact's total normal force ``fn`` [N] (lazy)."""
-        ac = np.asarray(self.atom_contact, dtype=int)
+        # direct CSR: contact i's atoms are consecutive, in column order
         na = len(self.atoms)
-        return sp.csr_matrix((np.ones(na), (ac, self.offsets + 2)), shape=(self.n, self.nx))
+        indptr = np.zeros(self.n + 1, dtype=np.int32)
+        np.cumsum(
+            np.bincount(np.asarray(self.atom_contact, dtype=np.intp), minlength=self.n),
+            out=indptr[1:],
+        )
+        return sp.csr_matrix(
+            (np.ones(na), (self.offsets + 2).astype(np.int32), indptr), shape=(self.n, self.nx)
+        )
 
     @property
     def force_map(self) -> np.ndarray:
@@ -317,11 +345,14 @@ class Layout:
         else:
             mu_c = np.asarray(mu, dtype=float)
             mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
-        keys = [(m, a.torsion) for m, a in zip(mus, self.atoms, strict=True)]
+        keys = list(zip(mus, [a.torsion for a in self.atoms], strict=True))
         # atoms grouped by their (mu, torsion): one cached triplet pattern per group
-        groups: dict[tuple, list[int]] = {}
-        for k, key in enumerate(keys):
-            groups.setdefault(key, []).append(k)
+        groups: dict[tuple, Any] = {}
+        if na and keys.count(keys[0]) == na:  # (one group: every atom alike)
+            groups[keys[0]] = np.arange(na)
+        else:
+            for k, key in enumerate(keys):
+                groups.setdefault(key, []).append(k)
         height = {kind: np.zeros(na, dtype=int) for kind in ("zero", "nonneg", "soc")}
         patterns = {}
         for key, members in groups.items():
@@ -443,6 +474,8 @@ def _soc_dims(patterns: dict, keys: list) -> list[int]:
     per_key = {
         key: [h for kind, _, h in pattern if kind == "soc"] for key, pattern in patterns.items()
     }
+    if len(per_key) == 1:  # (every atom alike)
+        return next(iter(per_key.values())) * len(keys)
     return [h for key in keys for h in per_key[key]]
 
 
