@@ -46,6 +46,9 @@ class Distributor:
     :meth:`~.objective.Objective.prepare` when they keep one (``max_margin``: its
     assembled opening program, persistent solvers and warm start).
 
+    A Distributor changes its kept solver's data and settings in place on every solve, so
+    it is not thread-safe: use one per thread (or :func:`forcedist.solve_many`).
+
     Parameters
     ----------
     problem
