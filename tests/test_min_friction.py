@@ -396,8 +396,16 @@ def agreement_problem(i: int) -> fd.DistributionProblem:
 
 
 TOLERANCE = {"optimal": 1e-8, "not_attained": 1e-6}
-"""|Δμ| / max(μ*, 1e-3) allowed.  An infimum only approached is a boundary case: the
-reference's bisection ends where the forces it needs (~ F / (μ - μ*)) defeat the solver."""
+"""|Δ atan μ| / max(atan μ*, 1e-3) allowed (relative in μ for μ << 1).  An infimum only
+approached is a boundary case: the reference's bisection ends where the forces it needs
+(~ F / (μ - μ*)) defeat the solver."""
+
+
+def _angle_gap(mu: float, mu_ref: float) -> float:
+    """``|atan mu - atan mu_ref|`` [rad]: the cones resolve the friction angle, not mu (at
+    mu = 1400 a 1e-7 relative change of mu turns the cone by 7e-11 rad).
+    """
+    return abs(math.atan(mu) - math.atan(mu_ref))
 
 
 def _refuted(problem: fd.DistributionProblem, sol: fd.Solution, ref: Reference) -> bool:
@@ -411,8 +419,16 @@ def _refuted(problem: fd.DistributionProblem, sol: fd.Solution, ref: Reference) 
         at = _with_mu(problem, max(ref.mu, 1e-12))  # (a soft finger needs mu > 0)
         cert = find_certificate(Layout(at), get_backend(None))
         return cert is not None and certificate_ok(at, cert, rtol=1e-9)
-    at = _with_mu(problem, max(sol.mu_required, 1e-12))
-    return wrench_residual(problem, sol) <= 1e-8 * F and cone_violation(at, sol) <= 1e-8 * F
+    mu = max(sol.mu_required, 1e-12)
+    at = _with_mu(problem, mu)
+    # the gate's load scale is never below 1e-5 of the largest force (docs/design.md §14):
+    # a sum of forces of 1e6 F is not evaluated more precisely than that
+    F = max(F, 1e-5 * float(np.abs(np.asarray(sol.forces, float)).max()))
+    # the gate bounds each atom's distance to its cone by 1e-8 F; ||f_t|| - mu fn of a
+    # contact's aggregate is at most sqrt(1 + mu²) times the sum of its atoms' distances
+    atoms = max(len(c.vertices) if c.type == "surface" else 1 for c in problem.contacts)
+    cone_tol = 1e-8 * F * math.sqrt(1.0 + mu**2) * atoms
+    return wrench_residual(problem, sol) <= 1e-8 * F and cone_violation(at, sol) <= cone_tol
 
 
 def _agreement(indices, tolerance: dict[str, float]) -> None:
@@ -440,9 +456,9 @@ def _agreement(indices, tolerance: dict[str, float]) -> None:
                 and _refuted(problem, sol, ref)
             )
             (refuted if refutes else disagreements).append(row)
-        elif sol.status in ("optimal", "not_attained") and abs(
-            sol.mu_required - ref.mu
-        ) > tolerance[sol.status] * max(ref.mu, 1e-3):
+        elif sol.status in ("optimal", "not_attained") and _angle_gap(
+            sol.mu_required, ref.mu
+        ) > tolerance[sol.status] * max(math.atan(ref.mu), 1e-3):
             (refuted if _refuted(problem, sol, ref) else disagreements).append(row)
     n = len(indices)
     print(

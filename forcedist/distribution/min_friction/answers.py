@@ -142,18 +142,22 @@ class Answers(Programs):
     def _not_attained(self) -> bool:
         """Whether the least total normal force tends to infinity as ``mu`` decreases to ``lo``.
 
-        It does when ``T`` (see :meth:`tau_trial`) falls by more than ``1 / ATTAIN_RATIO`` between
-        the levels ``lo + ATTAIN_LEVELS w``.
+        It does when ``T`` (see :meth:`tau_trial`) falls by more than ``1 / ATTAIN_RATIO`` from
+        each level ``lo + ATTAIN_LEVELS w`` to the next: a blow-up keeps falling at every
+        decade, a large but bounded squeeze levels off (the last level is solved only when
+        the first two fall).
         """
         w = max(self.lo, MU_FLOOR)
-        taus = []
+        taus: list[float] = []
         for frac in ATTAIN_LEVELS:
             raw = self.tau_trial(self.lo + frac * w)
             if raw.claimed != "optimal" or raw.x is None:
                 return False
             taus.append(float(raw.x[-1]))
-        self.out.values["tau"] = taus
-        return taus[0] > 0.0 and taus[1] < ATTAIN_RATIO * taus[0]
+            self.out.values["tau"] = taus
+            if len(taus) > 1 and not (taus[-2] > 0.0 and taus[-1] < ATTAIN_RATIO * taus[-2]):
+                return False
+        return True
 
     def _stopped(self, mu: float) -> Outcome:
         """The outcome when a level the solver could not decide stopped the search.

@@ -15,13 +15,14 @@ FEAS_TOL = 1e-8
 """Residual, bound and ``fn >= 0`` tolerance of a bracket distribution, relative to the
 load scale [-] (the gate's GATE_RTOL)."""
 ATTAIN_RATIO = 0.3
-"""``T(lo + 1e-4 w) / T(lo + 1e-2 w)`` below this: the infimum is not attained
-(``T = 1 / (1 + least Σ fn / load)``, ``w = max(lo, MU_FLOOR)``).  A squeeze that must grow
-like ``(mu - mu*)^-p`` gives ``100^-p``: 0.01 for ``p = 1``, 0.1 for the square-root blow-up
-of two fingers whose normals lean off the line joining them (tilt ``atan mu*``, the weight
-across that line), 0.22 for ``p = 1/3``; an attained infimum about 1.  A bounded but large
-squeeze read as a blow-up is refuted by the recession level (docs/design.md §17)."""
-ATTAIN_LEVELS = (1e-2, 1e-4)
+"""``T`` falling below this fraction of its value from each level of ``ATTAIN_LEVELS`` to the
+next: the infimum is not attained (``T = 1 / (1 + least Σ fn / load)``, ``w = max(lo,
+MU_FLOOR)``).  A squeeze that must grow like ``(mu - mu*)^-p`` gives ``100^-p`` at every
+step: 0.01 for ``p = 1``, 0.1 for the square-root blow-up of two fingers whose normals lean
+off the line joining them (tilt ``atan mu*``, the weight across that line).  A large but
+bounded least force levels off: on the agreement set, 0.22 then 0.91, and 0.11 then 0.70
+(docs/design.md §17)."""
+ATTAIN_LEVELS = (1e-2, 1e-4, 1e-6)
 """Where ``T`` is measured above ``lo``, as fractions of ``w``."""
 TAU_MIN = 1e-8
 """Least ``tau`` of the homogenised problem accepted as a distribution ``x / tau``."""
