@@ -82,7 +82,8 @@ def _least_margin(sol: Any, among: list[int] | None = None) -> str:
     return f"least slip margin {nb.angle(m[i], '°')} at {sol.contacts[i]}"
 
 
-def _join(*parts: str) -> str:
+def join_parts(*parts: str) -> str:
+    """The non-empty ``parts`` of a message, joined by ``"; "``."""
     return "; ".join(p for p in parts if p)
 
 
@@ -119,7 +120,9 @@ def _distribution_optimal(sol: Any) -> str:
         first = f"optimal: least peak contact force {_f(sol, sol.info['peak'])}"
     else:
         first = f"optimal: the {len(sol.contacts)} contacts balance the load ({obj})"
-    return _join(first, _peak(sol) if obj != "min_peak" else "", _least_margin(sol), _robot(sol))
+    return join_parts(
+        first, _peak(sol) if obj != "min_peak" else "", _least_margin(sol), _robot(sol)
+    )
 
 
 def _certificate_words(sol: Any) -> str:
@@ -203,10 +206,10 @@ def _status_words(sol: Any) -> str:
             f"; {why}" if why else ""
         )
     if st == "inaccurate":
-        return _join("inaccurate: no verified answer", msg, _violation_words(sol))
+        return join_parts("inaccurate: no verified answer", msg, _violation_words(sol))
     if st == "solver_error":
-        return _join("solver error: no answer", msg)
-    return _join(st, msg)
+        return join_parts("solver error: no answer", msg)
+    return join_parts(st, msg)
 
 
 def _fixture(sol: Any, res: Any) -> str:
@@ -214,7 +217,7 @@ def _fixture(sol: Any, res: Any) -> str:
     if sweep is not None:
         return _sweep(sol, res, sweep)
     if sol.status == "infeasible":  # a verified rigid certificate
-        return _join(
+        return join_parts(
             "not held: the locators cannot balance the load even as rigid supports",
             " ".join(str(sol.message or "").split()),
         )
@@ -230,7 +233,7 @@ def _fixture(sol: Any, res: Any) -> str:
     ]
     note = f"clamp {', '.join(clamps_slip)} slips (allowed)" if clamps_slip else ""
     if res.held:
-        return _join(
+        return join_parts(
             "held: no locator separates or slips",
             _least_margin(sol, locators),
             _peak(sol),
@@ -241,7 +244,7 @@ def _fixture(sol: Any, res: Any) -> str:
         parts.append(_verb(res.separating, "separate"))
     if res.slipping:
         parts.append(_verb(res.slipping, "slip"))
-    return _join("not held: " + " and ".join(parts) + " under the applied load", note)
+    return join_parts("not held: " + " and ".join(parts) + " under the applied load", note)
 
 
 def _verb(names: list[str], verb: str) -> str:
@@ -274,10 +277,10 @@ def _sweep(sol: Any, res: Any, sweep: Any) -> str:
         words = " and ".join(_verb(n, v) for n, v in pairs if n)
         base = f"without the tool load: not held ({words or 'undecided'})"
     if held.all():
-        return _join(f"held at all {m} tool-path points", base)
+        return join_parts(f"held at all {m} tool-path points", base)
     if not held.any():
-        return _join(f"not held at any of the {m} tool-path points", first, base)
-    return _join(f"held at {int(held.sum())} of {m} tool-path points", first, base)
+        return join_parts(f"not held at any of the {m} tool-path points", first, base)
+    return join_parts(f"held at {int(held.sum())} of {m} tool-path points", first, base)
 
 
 def _rolling(sol: Any, res: Any) -> str:
@@ -299,7 +302,7 @@ def headline(sol: Any) -> str:
     if sol.status == "optimal":
         if sol.kind == "distribution":
             return _distribution_optimal(sol)
-        return _join("optimal", _peak(sol), _least_margin(sol))
+        return join_parts("optimal", _peak(sol), _least_margin(sol))
     return _status_words(sol)
 
 

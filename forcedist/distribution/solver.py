@@ -26,6 +26,7 @@ from ..certificate import Certificate, closest_balanceable, find_certificate
 from ..conic import ConicProgram
 from ..dual_newton import DualNewton
 from ..errors import InputError, SolverError
+from ..headline import join_parts
 from ..layout import Layout
 from ..solution import Solution, contact_metrics, status_of
 from ..verify import Admissibility, QuickGate, admissibility, polish, quick_gate
@@ -909,10 +910,6 @@ def _cone_mu(layout: Layout, outcome: Outcome) -> np.ndarray | None:
     return None
 
 
-def _join(*parts: str) -> str:
-    return "; ".join(p for p in parts if p)
-
-
 def _checked(
     layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None
 ) -> tuple[np.ndarray, Admissibility | None, bool]:
@@ -978,7 +975,7 @@ def settle(
 
     if claimed == "optimal" and outcome.x is None:
         claimed, v.status = "solver_error", "solver_error"
-        v.message = _join(outcome.message, "no distribution was returned")
+        v.message = join_parts(outcome.message, "no distribution was returned")
     if claimed == "optimal" and outcome.x is not None:  # (None was made solver_error above)
         x, adm, polished = _checked(layout, outcome.x, v.cone_mu)
         exact = not unique or (outcome.message or "").endswith("(polished)")
@@ -999,7 +996,7 @@ def settle(
                 adm,
                 f"{accuracy}, {note}"
                 if accuracy
-                else _join(outcome.message, note if polished else ""),
+                else join_parts(outcome.message, note if polished else ""),
             )
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
@@ -1018,7 +1015,7 @@ def settle(
             )
             return _infeasible(layout, backend, v, cert)
         v.status, v.x, v.violation = "inaccurate", x, adm
-        v.message = _join(
+        v.message = join_parts(
             accuracy,
             "the distribution fails the verification gate "
             f"({adm.describe()}) after a polish step"

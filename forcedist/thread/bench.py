@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..bench.timing import (
@@ -65,45 +67,45 @@ FIXED = "analyse_start, pivot='fixed' (default, baseline)"
 ROLL = "analyse_start, pivot='roll' (opt-in)"
 
 
-@CASES.case("thread/driver")
-def case_driver(repeat: int) -> list[BenchRow]:
-    """Median time of one start's analysis by the mesh driver against the exact driver."""
+def _two_searchers(
+    case: str,
+    repeat: int,
+    names: tuple[str, str],
+    options: tuple[dict[str, str], dict[str, str]],
+    target: str,
+) -> list[BenchRow]:
+    """One start's analysis by two searchers, interleaved, the second against the first.
+
+    ``options`` are :class:`Searcher` keywords; ``target`` the second's ratio target.
+    """
     p = load_problem(PROBLEMS / "thread_m8_three_point.toml", ThreadProblem)
     start = p.start
     if start is None:
         return []
-    mesh = Searcher(p.geometry, p.mesh_deflection_deg, driver="mesh", pivot="fixed")
-    exact = Searcher(p.geometry, p.mesh_deflection_deg, driver="exact", pivot="fixed")
+    searchers = [Searcher(p.geometry, p.mesh_deflection_deg, **o) for o in options]
     n = max(repeat // 50, 2)
+
+    def job(s: Searcher) -> Callable[[], object]:
+        return lambda: analyse_start(s, start, p.mu, p.mass, p.push)
+
     times = time_interleaved(
-        {
-            EXACT: lambda: analyse_start(exact, start, p.mu, p.mass, p.push),
-            MESH: lambda: analyse_start(mesh, start, p.mu, p.mass, p.push),
-        },
+        {name: job(s) for name, s in zip(names, searchers, strict=True)},
         n,
         warmup=1,
     )
-    rows = [row("thread/driver", name, t) for name, t in times.items()]
-    return with_ratios(rows, EXACT, {MESH: "<= 1.5x"})
+    rows = [row(case, name, t) for name, t in times.items()]
+    return with_ratios(rows, names[0], {names[1]: target})
+
+
+@CASES.case("thread/driver")
+def case_driver(repeat: int) -> list[BenchRow]:
+    """Median time of one start's analysis by the mesh driver against the exact driver."""
+    options = ({"driver": "exact", "pivot": "fixed"}, {"driver": "mesh", "pivot": "fixed"})
+    return _two_searchers("thread/driver", repeat, (EXACT, MESH), options, "<= 1.5x")
 
 
 @CASES.case("thread/pivot")
 def case_pivot(repeat: int) -> list[BenchRow]:
     """Median time of one start's analysis with rolling pivots against fixed pivots."""
-    p = load_problem(PROBLEMS / "thread_m8_three_point.toml", ThreadProblem)
-    start = p.start
-    if start is None:
-        return []
-    fixed = searcher_for(p.geometry, p.mesh_deflection_deg)
-    roll = Searcher(p.geometry, p.mesh_deflection_deg, pivot="roll")
-    n = max(repeat // 50, 2)
-    times = time_interleaved(
-        {
-            FIXED: lambda: analyse_start(fixed, start, p.mu, p.mass, p.push),
-            ROLL: lambda: analyse_start(roll, start, p.mu, p.mass, p.push),
-        },
-        n,
-        warmup=1,
-    )
-    rows = [row("thread/pivot", name, t) for name, t in times.items()]
-    return with_ratios(rows, FIXED, {ROLL: "<= 5x"})
+    options = ({"pivot": "fixed"}, {"pivot": "roll"})
+    return _two_searchers("thread/pivot", repeat, (FIXED, ROLL), options, "<= 5x")

@@ -29,6 +29,7 @@ import numpy as np
 
 from ... import _validate as v
 from ...backends import Backend
+from ...headline import join_parts
 from ...layout import Layout
 from ...margin.algorithms import ALGORITHMS
 from ...margin.program import Opening, OpeningProgram
@@ -38,10 +39,6 @@ from ..objective import Objective, Outcome
 REFUTED_TOL = 1e-12
 """Solver gap tolerance of the second search after a refuted verdict (100 times tighter
 than the default 1e-10)."""
-
-
-def _join(*parts: str) -> str:
-    return "; ".join(p for p in parts if p)
 
 
 def _positive(field: str, value: Any) -> float:
@@ -116,7 +113,7 @@ class MaxMargin(Objective):
                 {**h, "gap_tolerance": REFUTED_TOL} for h in again.values.get("history", [])
             ]
             if again.status in ("optimal", "not_attained"):
-                again.message = _join(
+                again.message = join_parts(
                     again.message,
                     f"after a re-solve with gap tolerance {REFUTED_TOL:g} ({out.message})",
                 )
