@@ -257,11 +257,17 @@ def _performance_quadruped(repeat: int) -> list[BenchRow]:
             "off": functools.partial(_next_solve, off, nxt),
             "solve": functools.partial(_next_one_shot, nxp),
         }
+        # the peers in the same interleaved rounds (their caches as cold as ours)
         if kind == "hit":
-            try:  # the peer in the same interleaved rounds (its caches as cold as ours)
+            try:
                 fns["klampt"] = _klampt_call(problem)
             except MissingExtraError as err:
                 skip(f"{case}: the Klampt com_equilibrium peer", err)
+        else:
+            try:
+                fns["dpp"] = _dpp_call(problem, _cycle(loads[kind]))
+            except MissingExtraError as err:
+                skip(f"{case}: {CVXPY_BASELINES}", err)
         t = time_interleaved(fns, repeat)
         base = row(case, f"bare clarabel update(b)+solve [{kind} loads]", t["bare"])
         fresh_row = row(case, f"bare clarabel fresh, prebuilt [{kind} loads]", t["fresh"])
@@ -273,11 +279,9 @@ def _performance_quadruped(repeat: int) -> list[BenchRow]:
         against(one, fresh_row, "<= 2.5x")
         dist_on.notes["route"] = on.last_route
         rows += [base, fresh_row, dist_on, dist_off, one]
-        if kind == "miss":
-            try:
-                rows.append(_dpp_row(problem, case, _cycle(loads[kind]), repeat, dist_off))
-            except MissingExtraError as err:
-                skip(f"{case}: {CVXPY_BASELINES}", err)
+        if "dpp" in t:
+            dpp = row(case, "cvxpy DPP (speed-up of Distributor, fast off)", t["dpp"])
+            rows.append(against(dpp, dist_off, ">= 10x", invert=False))
         if "klampt" in t:
             rows.append(_klampt_row(case, t["klampt"], dist_on))
     build = time_calls(
@@ -306,22 +310,19 @@ def _cycle(items: list):
     return nxt
 
 
-def _dpp_row(problem, case: str, nxt, repeat: int, dist_row: BenchRow) -> BenchRow:
+def _dpp_call(problem, nxt) -> Callable[[], object]:
+    """A call of cvxpy with the load a ``Parameter`` (DPP: canonicalised once), by Clarabel."""
     with optional_import("cvxpy", CVXPY_BASELINES):
         import cvxpy as cp
-    from ..bench.timing import against
 
     param = cp.Parameter(6)
     dpp = _cvxpy_problem(problem, param)
 
     def call():
         param.value = nxt()
-        dpp.solve(solver="CLARABEL")
+        return dpp.solve(solver="CLARABEL")
 
-    r = row(
-        case, "cvxpy DPP (speed-up of Distributor, fast off)", time_calls(call, max(repeat // 4, 5))
-    )
-    return against(r, dist_row, ">= 10x", invert=False)
+    return call
 
 
 def _klampt_call(problem) -> Callable[[], object]:
@@ -467,7 +468,8 @@ def _performance_scaling(repeat: int) -> list[BenchRow]:
         tracemalloc.stop()
         exact.notes["python_peak_MB"] = peak / 1e6
         exact.notes["process_max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
-        against(exact, base, "<= 2x")
+        # the issue's target is set at 100 contacts and up; at 10 the ratio is shown bare
+        against(exact, base, "<= 2x" if n >= 100 else "")
         against(fast, base)
         rows += [base, exact, fast, build]
     return rows
