@@ -65,9 +65,23 @@ def test_a_refused_polish_is_solved_again_at_the_usual_tolerances(monkeypatch):
     np.testing.assert_allclose(
         got.forces, want.forces, rtol=0, atol=1e-9 * np.abs(want.forces).max()
     )
+    # both solves are counted, the refused loose one and the full one
+    assert got.info["solves"] == 2 and got.info["polish_refused"] is True
+    assert want.info["solves"] == 1 and "polish_refused" not in want.info
     # the kept solver is back at the start for the next load
     assert d._persistent is not None
     assert _is_start(d._persistent._inner.settings_used)  # type: ignore[attr-defined]
+    # the one-shot route on a kept structure counts them alike
+    fsolver.clear_structures()
+    fd.solve(p, fast_path=False)  # (keeps the structure)
+    one = fd.solve(
+        p.replace(body=fd.Body(mass=0.0, point=p.reference_point, wrench=w)), fast_path=False
+    )
+    assert one.status == "optimal" and one.info["solves"] == 2 and one.info["polish_refused"]
+    np.testing.assert_allclose(
+        one.forces, want.forces, rtol=0, atol=1e-9 * np.abs(want.forces).max()
+    )
+    fsolver.clear_structures()
 
 
 def test_user_settings_are_never_loosened():

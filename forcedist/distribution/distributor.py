@@ -27,6 +27,7 @@ from .solver import (
     EquilibriumDuals,
     NewtonKernel,
     SolvedKernel,
+    after_refusal,
     closed_form,
     equilibrium_duals,
     gated_solution,
@@ -313,22 +314,25 @@ class Distributor:
             # after the dual Newton route itself failed on this load): the active-set
             # polish, on a second solve, only when that answer is not certified
             polisher = None if self._newton_missed else self._polisher
+            refused = 0.0  # [s] the solve whose answer the polish did not certify
             if polisher is not None:  # (the solver's multipliers are all it needs)
                 lam0, elapsed = self._persistent.multipliers(self._program.rows["equilibrium"])
                 if lam0 is not None:
                     sol = polisher.polish_from(self.layout, lam0, elapsed, self.backend)
                     if sol is not None:
                         return sol
+                refused = elapsed
             raw = self._full_solve()
             if self._solved is not None:  # a verified optimum from a template
                 sol = self._solved.solution(self.layout, raw, self._program, self.backend)
                 if sol is not None:
-                    return sol
+                    return after_refusal(sol, polisher is not None, refused)
             outcome = outcome_from(raw, self.layout, recover=self._recover)
             self._duals = EquilibriumDuals(equilibrium_duals(self._program, raw))
-            return gated_solution(
+            sol = gated_solution(
                 self.layout, self.backend, outcome, name, self._resolve, self._duals
             )
+            return after_refusal(sol, polisher is not None, refused)
         self.last_route = "solver"
         if self._state is not None:
             # an objective that prepares state accepts it in run (Objective.prepare)

@@ -113,6 +113,8 @@ def solve_distribution(
             if sol is not None:
                 return sol
             polish = "active-set"  # (it failed on this load: not again as a polish)
+    polisher: NewtonKernel | None = None
+    refused = 0.0  # [s] a loose solve whose answer the polish did not certify
     if kept is not None:  # the kept equilibration and Solution template (docs/design.md §30)
         if kept.scaling is None:
             kept.scaling = KeptScaling(kept.program)
@@ -124,6 +126,7 @@ def solve_distribution(
             sol = polisher.polish(layout, raw, program, backend)
             if sol is not None:
                 return sol
+            refused = raw.solve_time_s or 0.0
         raw = backend.solve_kept(program, kept.scaling)
         if name in FAST_OBJECTIVES:  # (its Solution kernel made on first use)
             solved = kept.solved
@@ -131,7 +134,7 @@ def solve_distribution(
                 solved = kept.solved = SolvedKernel(kept.layout, name)
             sol = solved.solution(layout, raw, program, backend)
             if sol is not None:
-                return sol
+                return after_refusal(sol, polisher is not None, refused)
     else:
         raw = backend.solve(program)
     outcome = outcome_from(raw, layout, recover=lambda x: obj.recover(x, layout, opts))
@@ -142,7 +145,8 @@ def solve_distribution(
         duals.retry = equilibrium_duals(program, again)
         return outcome_from(again, layout, recover=lambda x: obj.recover(x, layout, opts))
 
-    return gated_solution(layout, backend, outcome, name, resolve, duals)
+    sol = gated_solution(layout, backend, outcome, name, resolve, duals)
+    return after_refusal(sol, polisher is not None, refused)
 
 
 @dataclass
@@ -1262,3 +1266,20 @@ class NewtonKernel:
         sd["_fill"] = functools.partial(_fill, layout, x, False, adm is None, None)
         sd["solve_time_s"] = time.perf_counter() - start + solver_time
         return sol
+
+
+def after_refusal(sol: Solution, refused: bool, elapsed: float) -> Solution:
+    """``sol`` with the loose solve that the dual Newton polish refused counted in.
+
+    ``info["solves"]`` gains that solve and ``info["polish_refused"]`` is set; its time
+    ``elapsed`` [s] is added to ``solve_time_s``.  (``sol.__dict__``, not ``sol.info``:
+    reading the attribute would compute the deferred parts now, docs/design.md §30.)
+    """
+    if not refused:
+        return sol
+    d = sol.__dict__
+    info = d["info"]
+    info["solves"] = int(info.get("solves", 0)) + 1
+    info["polish_refused"] = True
+    d["solve_time_s"] = float(d.get("solve_time_s") or 0.0) + elapsed
+    return sol
