@@ -117,7 +117,7 @@ class MaxMargin(Objective):
                     again.message,
                     f"after a re-solve with gap tolerance {REFUTED_TOL:g} ({out.message})",
                 )
-            return again
+            out = again
         if out.status == "optimal" and out.x is not None and mode == "weighted":
             state.last = (float(out.values["margin_level"]), out.x)
         return out
