@@ -190,14 +190,100 @@ class DualNewton:
         run :meth:`solve` on one column.
         """
         if self.m > ONE_ATOMS:
-            r = self.solve(np.asarray(w, dtype=float)[:, None], np.asarray(lam0)[:, None])
-            if not r.certified[0]:
+            W = np.asarray(w, dtype=float)[:, None]
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                found = self._column(W, np.array(lam0, dtype=float).reshape(6, 1))
+            if found is None:
                 return None
-            x = np.ascontiguousarray(r.X[:, 0])
-            return OneResult(
-                x, r.lam[:, 0].copy(), self.G @ x + w, int(r.iterations[0]), float(r.gap[0])
-            )
+            x, lam, iterations, gap = found
+            return OneResult(x, lam, self.G @ x + w, iterations, gap)
         return solve_one(self, w, lam0)
+
+    def _column(
+        self, W: np.ndarray, lam: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int, float] | None:
+        """:meth:`_iterate` of one load ``W`` (6, 1) from ``lam`` (6, 1), or ``None``.
+
+        The same arithmetic on the same ``(., 1)`` arrays, without the batch's bookkeeping
+        (active sets, masks, per-problem weights); returns the certified ``x`` (atom-major),
+        ``λ`` (6,), the iterations and the relative complementarity.
+        """
+        wn = math.sqrt(float(np.einsum("ib,ib->b", W, W)[0]))
+        lam_top = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0])) + self.lam_unit * wn
+        lam_top += 1e-300
+        X, g, phi, J = self._at(lam, W, True)
+        if J is None:  # (never: the Jacobian was asked for)
+            return None
+        phi0 = float(phi[0])
+        reg = 0.0
+        iters = 0
+        done = False
+        eye = np.eye(6)
+        gesv = _dgesv()
+        while True:
+            res = math.sqrt(float(np.einsum("ib,ib->b", g, g)[0]))
+            scale = wn + self.norm_G * math.sqrt(float(np.einsum("ib,ib->b", X, X)[0]))
+            if res <= RESIDUAL_RTOL * scale:
+                done = True
+                break
+            size = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0]))
+            if not (iters < MAX_ITER and size <= DIVERGED * lam_top):
+                return None
+            iters += 1
+            H = self._hessian(J)[0]
+            tr = float(np.trace(H))
+            rel = min(1.0, res / (scale if scale > 0.0 else 1.0))
+            H += (1e-13 * tr + reg * self.h_scale * rel + 1e-300) * eye
+            _, _, step, info = gesv(H, g)
+            if info > 0:  # (np.linalg.solve: a singular H; least squares instead)
+                step = np.linalg.lstsq(H, g[:, 0], rcond=None)[0][:, None]
+            slope = float(np.einsum("ib,ib->b", g, step)[0])
+            t = 1.0
+            accepted = False
+            for _ls in range(30):
+                trial = lam + t * step
+                Xt, gt, pt, Jt = self._at(trial, W, True)
+                if Jt is None:  # (never)
+                    break
+                rt = math.sqrt(float(np.einsum("ib,ib->b", gt, gt)[0]))
+                p1 = float(pt[0])
+                if p1 >= phi0 + ARMIJO * t * slope - 1e-14 * (abs(phi0) + 1.0) or (
+                    rt <= (1.0 - ARMIJO * t) * res
+                ):
+                    lam, X, g, phi0, J = trial, Xt, gt, p1, Jt
+                    accepted = True
+                    break
+                t *= 0.5
+            if accepted:
+                reg *= 0.1
+            else:  # a step no halving made acceptable: retry with a (larger) LM term
+                reg = max(10.0 * reg, LM)
+                if reg > LM_MAX:
+                    return None
+        if not done:
+            return None
+        m = self.m
+        Z = 2.0 * self.cw * X + self.Gc.T @ lam  # z_k = 2 c_k x_k + G_kᵀλ, (3m, 1)
+        Z3, X3 = Z.reshape(3, m, 1), X.reshape(3, m, 1)
+        zsize = np.sqrt((Z3 * Z3).sum(axis=0)) + 2.0 * self.c[:, None] * np.sqrt(
+            (X3 * X3).sum(axis=0)
+        )
+        if not np.all(self.mu * np.hypot(Z3[0], Z3[1]) <= Z3[2] + DUAL_RTOL * (zsize + 1e-300)):
+            return None
+        p = float(np.einsum("ib,ib->b", X * self.cw, X)[0])
+        if not p > 0.0:
+            return None
+        gap = float(np.einsum("ib,ib->b", X, Z)[0]) / p
+        if not abs(gap) <= GAP_RTOL:
+            return None
+        if not (np.isfinite(X).all() and np.isfinite(lam).all()):
+            return None
+        inv = self.__dict__.get("_inv")
+        if inv is None:
+            inv = np.empty_like(self.perm)
+            inv[self.perm] = np.arange(3 * m)
+            self.__dict__["_inv"] = inv
+        return X[inv, 0], lam[:, 0].copy(), iters, gap
 
     def _at(
         self, lam: np.ndarray, W: np.ndarray, jacobian: bool
@@ -507,6 +593,19 @@ def _dposv() -> Any:
     from scipy.linalg import lapack
 
     return lapack.dposv
+
+
+def _dgesv() -> Any:
+    """LAPACK ``dgesv`` (the LU solve of ``np.linalg.solve``), imported on first use."""
+    gesv = _DGESV[0]
+    if gesv is None:
+        from scipy.linalg import lapack
+
+        gesv = _DGESV[0] = lapack.dgesv
+    return gesv
+
+
+_DGESV: list[Any] = [None]
 
 
 def solve_one(dn: DualNewton, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
