@@ -414,8 +414,12 @@ class ProgramBuilder:
     def _cones(self) -> list[Cone]:
         cones: list[Cone] = []
         for _, blk in self._order():
+            if blk.kind not in ("zero", "nonneg"):  # one shared Cone per distinct dimension
+                shared = {dim: _cone(blk.kind, dim, blk.alpha) for dim in set(blk.dims)}
+                cones += [shared[dim] for dim in blk.dims]
+                continue
             for dim in blk.dims:
-                if cones and blk.kind in ("zero", "nonneg") and cones[-1].kind == blk.kind:
+                if cones and cones[-1].kind == blk.kind:
                     cones[-1] = Cone(blk.kind, cones[-1].dim + dim)
                 else:
                     cones.append(_cone(blk.kind, dim, blk.alpha))

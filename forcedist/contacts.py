@@ -93,6 +93,21 @@ class Atom:
         return 3 if self.torsion is None else 4
 
 
+_NEW = object.__new__
+_SET = object.__setattr__
+
+
+def _atom(position: np.ndarray, frame: np.ndarray, mu: float, torsion: float | None = None) -> Atom:
+    """``Atom(position, frame, mu, torsion)``, its fields set as one dict.
+
+    The same object (fields, equality, hash) as the frozen dataclass's constructor makes,
+    without its per-field ``object.__setattr__`` (a layout of 10,000 contacts makes 10,000).
+    """
+    atom = _NEW(Atom)
+    _SET(atom, "__dict__", {"position": position, "frame": frame, "mu": mu, "torsion": torsion})
+    return atom
+
+
 @dataclass(frozen=True, kw_only=True)
 class Contact:
     """Common data of every contact (docs/design.md §3, §4).
@@ -162,7 +177,7 @@ class Contact:
 
     def atoms(self) -> list[Atom]:
         """The point atoms that represent this contact."""
-        return [Atom(self.position, self.frame, self.mu)]
+        return [_atom(self.position, self.frame, self.mu)]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -197,7 +212,7 @@ class SoftFingerContact(Contact):
 
     def atoms(self) -> list[Atom]:
         """One atom at ``position`` with the torsion radius ``gamma``."""
-        return [Atom(self.position, self.frame, self.mu, self.torsion)]
+        return [_atom(self.position, self.frame, self.mu, self.torsion)]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -254,7 +269,7 @@ class SurfaceContact(Contact):
 
     def atoms(self) -> list[Atom]:
         """One point atom per polygon vertex."""
-        return [Atom(p, self.frame, self.mu) for p in self.vertices]
+        return [_atom(p, self.frame, self.mu) for p in self.vertices]
 
 
 def _polygon_centroid(verts: np.ndarray, n: np.ndarray) -> np.ndarray:

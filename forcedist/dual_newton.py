@@ -119,18 +119,37 @@ class DualNewton:
         self.lam_unit = 2.0 / small**2
         # H (36, B) = Q (36, 6 m) @ [J00; J11; J22; J01; J02; J12] (6 m, B):
         # Q's block (a, b) is g_ka g_kbᵀ / (2 c_k), symmetric pairs counted twice
-        S = G.reshape(6, m, 3)  # S[:, k, a] = g_ka
-        Sa = [np.ascontiguousarray(S[:, :, a]) for a in range(3)]
-        c2 = 2.0 * self.c
-        self.Q = np.empty((36, 6 * m))
-        for p, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
-            q = np.multiply(Sa[a][:, None, :], Sa[b][None, :, :])  # (i, j, k) = g_ka,i g_kb,j
-            q /= c2
-            if a != b:
-                q = q + q.transpose(1, 0, 2)
-            self.Q[:, p * m : (p + 1) * m] = q.reshape(36, m)
+        # (Q, made on first use: a single load's polish forms H from G directly)
         # the size of H with every atom inside its cone: tr(Σ G_k G_kᵀ / (2 c_k)) / 6
         self.h_scale = float(np.sum(G * G / (2.0 * np.repeat(self.c, 3)))) / 6.0
+
+    @property
+    def Q(self) -> np.ndarray:
+        """The Hessian's products ``Q`` (36, 6 m) of :meth:`_hessian` (made on first use)."""
+        Q = self.__dict__.get("_Q")
+        if Q is None:
+            Q = self.__dict__["_Q"] = _hessian_products(self.G, self.c)
+        return Q
+
+    def _hessian_column(self, J: np.ndarray) -> np.ndarray:
+        """``H = Σ G_k J_k G_kᵀ / (2 c_k)`` (6, 6) of one load's ``J`` (6 m, 1), from ``G``.
+
+        :meth:`_hessian`'s matrix to rounding, without its products ``Q`` (which cost more
+        to make than a few such products): ``Y = [G_k / (2 c_k)] J_k`` atom by atom, then
+        ``H = Y Gᵀ``.
+        """
+        m = self.m
+        Gh = self.__dict__.get("_Gh")
+        if Gh is None:  # G_k / (2 c_k), (6, m, 3)
+            Gh = self.__dict__["_Gh"] = self.G.reshape(6, m, 3) / (2.0 * self.c)[None, :, None]
+        j = J.reshape(6, m)
+        Jk = np.empty((m, 3, 3))
+        Jk[:, 0, 0], Jk[:, 1, 1], Jk[:, 2, 2] = j[0], j[1], j[2]
+        Jk[:, 0, 1] = Jk[:, 1, 0] = j[3]
+        Jk[:, 0, 2] = Jk[:, 2, 0] = j[4]
+        Jk[:, 1, 2] = Jk[:, 2, 1] = j[5]
+        Y = np.einsum("ika,kab->ikb", Gh, Jk).reshape(6, 3 * m)
+        return Y @ self.G.T
 
     def with_mu(self, mu: np.ndarray) -> DualNewton:
         """The same method with other friction coefficients per atom (finite, ``> 0``).
@@ -204,9 +223,11 @@ class DualNewton:
     ) -> tuple[np.ndarray, np.ndarray, int, float] | None:
         """:meth:`_iterate` of one load ``W`` (6, 1) from ``lam`` (6, 1), or ``None``.
 
-        The same arithmetic on the same ``(., 1)`` arrays, without the batch's bookkeeping
-        (active sets, masks, per-problem weights); returns the certified ``x`` (atom-major),
-        ``λ`` (6,), the iterations and the relative complementarity.
+        The same iteration, tests and certificate on the same ``(., 1)`` arrays, without the
+        batch's bookkeeping (active sets, masks, per-problem weights); its Hessian is
+        :meth:`_hessian_column` (equal to :meth:`_hessian`'s to rounding).  Returns the
+        certified ``x`` (atom-major), ``λ`` (6,), the iterations and the relative
+        complementarity.
         """
         wn = math.sqrt(float(np.einsum("ib,ib->b", W, W)[0]))
         lam_top = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0])) + self.lam_unit * wn
@@ -230,7 +251,7 @@ class DualNewton:
             if not (iters < MAX_ITER and size <= DIVERGED * lam_top):
                 return None
             iters += 1
-            H = self._hessian(J)[0]
+            H = self._hessian_column(J)
             tr = float(np.trace(H))
             rel = min(1.0, res / (scale if scale > 0.0 else 1.0))
             H += (1e-13 * tr + reg * self.h_scale * rel + 1e-300) * eye
@@ -470,6 +491,27 @@ class DualNewton:
         inv = np.empty_like(self.perm)
         inv[self.perm] = np.arange(3 * m)
         return NewtonResult(X[inv], lam, certified, iters, gap)
+
+
+_PAIR_A = np.array([0, 1, 2, 0, 0, 1])
+_PAIR_B = np.array([0, 1, 2, 1, 2, 2])
+"""The pairs ``(a, b)`` of the Hessian's blocks ``J00, J11, J22, J01, J02, J12``."""
+
+
+def _hessian_products(G: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``Q`` (36, 6 m) of :meth:`DualNewton._hessian`.
+
+    Block ``(a, b)`` of atom ``k`` (column ``p m + k``, row ``6 i + j``) holds
+    ``(g_ka,i g_kb,j) / (2 c_k)``, an off-diagonal block that plus its transpose.  All six
+    blocks in one broadcast product, laid out as ``Q`` already (the entries of a loop over
+    the blocks, operation for operation).
+    """
+    m = len(c)
+    A = G.reshape(6, m, 3).transpose(0, 2, 1)  # A[i, a, k] = g_ka,i
+    Q = np.multiply(A[:, None, _PAIR_A, :], A[None, :, _PAIR_B, :])  # (i, j, p, k)
+    Q /= 2.0 * c
+    Q[:, :, 3:] = Q[:, :, 3:] + Q.transpose(1, 0, 2, 3)[:, :, 3:]
+    return Q.reshape(36, 6 * m)
 
 
 ONE_RESIDUAL_RTOL = 1e-11

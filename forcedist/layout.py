@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -185,7 +186,9 @@ class Layout:
             if counts.count(1) == len(counts)  # (one atom per contact)
             else np.repeat(np.arange(len(per)), counts).tolist()
         )
-        sizes = np.array([a.size for a in self.atoms], dtype=int)
+        soft_list = [a.torsion is not None for a in self.atoms]
+        soft = np.array(soft_list, dtype=bool)
+        sizes = soft.astype(int) + 3  # (Atom.size: 3, or 4 with a torsion)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.nx = int(sizes.sum())
         self.reference_point = problem.reference_point
@@ -194,9 +197,13 @@ class Layout:
         n = len(self.contacts)
         ac = np.asarray(self.atom_contact, dtype=int)
         frames = np.array([a.frame for a in self.atoms], dtype=float).reshape(na, 3, 3)
-        pos = np.array([a.position for a in self.atoms], dtype=float).reshape(na, 3)
-        centres = np.array([c.position for c in self.contacts], dtype=float).reshape(n, 3)
-        soft = np.array([a.torsion is not None for a in self.atoms], dtype=bool)
+        at = [a.position for a in self.atoms]
+        pos = np.array(at, dtype=float).reshape(na, 3)
+        own = [c.position for c in self.contacts]
+        if na == n and all(map(operator.is_, at, own)):
+            centres = pos  # (one atom per contact, at its contact's own position array)
+        else:
+            centres = np.array(own, dtype=float).reshape(n, 3)
         self._frames, self._positions, self._soft = frames, pos, soft
         off = self.offsets
         # grasp map: [R; [p - o]x R] per atom, [0; n] for torsion
@@ -446,6 +453,9 @@ class Layout:
         Soft-finger torsion enters as ``weight (m / gamma)²`` [N²]; surface contacts
         contribute the sum over their vertex forces (which makes the answer unique).
         """
+        kept = self.__dict__.get("_weight_diagonal")  # (it depends on the contacts alone)
+        if kept is not None:
+            return kept.copy()
         weights = np.array([c.weight for c in self.contacts], dtype=float)
         wgt = weights[np.asarray(self.atom_contact, dtype=int)] if self.atoms else np.zeros(0)
         d = np.zeros(self.nx)
@@ -456,7 +466,8 @@ class Layout:
         if soft.any():
             gamma = np.array([a.torsion for a in self.atoms if a.torsion is not None], dtype=float)
             d[off[soft] + 3] = wgt[soft] / gamma**2
-        return d
+        self.__dict__["_weight_diagonal"] = d
+        return d.copy()
 
     def world_to_local(self, forces: np.ndarray) -> np.ndarray:
         """Local ``x`` of given contact forces (n, 3) [N]; surfaces split evenly over vertices."""

@@ -66,8 +66,7 @@ def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndar
     for kept in _CONE_GROUPS:
         if kept[0] is cones and kept[1] == len(cones) and kept[2] == m:
             return kept[3], kept[4], kept[5]
-    zero = _zero_rows(program)
-    _, starts = _groups(_block_ids(program))
+    zero, starts = _zero_and_starts(program)
     sizes = np.diff(np.append(starts, m))
     _CONE_GROUPS.insert(0, (cones, len(cones), m, zero, starts, sizes))
     del _CONE_GROUPS[KEPT_PATTERNS:]
@@ -75,6 +74,22 @@ def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 _CONE_GROUPS: list[tuple] = []
+
+
+def _zero_and_starts(program: ConicProgram) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_zero_rows` and the starts of :func:`_block_ids`' blocks, from one pass.
+
+    A block starts at every row of a zero/nonneg cone and at the first row of every
+    soc/pow3 cone: the rows where :func:`_block_ids` steps (it is ``cumsum(first) - 1``).
+    """
+    kd = [(c.kind, c.dim) for c in program.cones]
+    dims = np.array([d for _, d in kd], dtype=np.int64)
+    single = np.array([k == "zero" or k == "nonneg" for k, _ in kd], dtype=bool)
+    zero = np.repeat(np.array([k == "zero" for k, _ in kd], dtype=bool), dims)
+    first = np.zeros(program.b.shape[0], dtype=bool)
+    first[(np.cumsum(dims) - dims)[~single]] = True
+    first[np.repeat(single, dims)] = True
+    return zero, np.flatnonzero(first)
 
 
 @dataclass(frozen=True)

@@ -490,7 +490,7 @@ def _bound_rows(layout: Layout) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
     lo = np.array([c.fn_min for c in layout.contacts], dtype=float)
     hi = np.array([c.fn_max for c in layout.contacts], dtype=float)
     if not layout.problem.constraints:  # (the contacts' fn alone: no sparse stacking)
-        return layout.normal_matrix.copy(), lo, hi
+        return layout.normal_matrix, lo, hi  # (read only, as the layout's own)
     M, c_lo, c_hi = linear_rows(layout)
     return (
         sp.vstack([layout.normal_matrix, sp.csr_matrix(M)], format="csr"),
