@@ -335,7 +335,10 @@ class Scaling:
     def apply(self, program: ConicProgram) -> ConicProgram:
         """The scaled program (same sparsity, same cones, same requested tolerance)."""
         A, P = _csc(program.A), _csc(program.P)
-        As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
+        if (self.row == 1.0).all() and (self.col == 1.0).all():  # (uniform: A times 1.0)
+            As = A
+        else:
+            As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
         Ps = sp.csc_matrix((P.data * self.p_factors(P), P.indices, P.indptr), shape=P.shape)
         return ConicProgram(
             Ps,

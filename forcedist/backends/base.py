@@ -238,9 +238,9 @@ class KeptScaling:
     structure is kept (docs/design.md §30).
     """
 
-    def __init__(self, program: ConicProgram) -> None:
+    def __init__(self, program: ConicProgram, uniform: bool = False) -> None:
         self.A, self.P, self.cones = program.A, program.P, program.cones
-        self.scaling = Scaling.of(program)
+        self.scaling = Scaling.uniform(program) if uniform else Scaling.of(program)
         self.program = self.scaling.apply(program)
 
     def fits(self, program: ConicProgram) -> bool:

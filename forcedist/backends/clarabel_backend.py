@@ -215,9 +215,6 @@ class ClarabelBackend(Backend):
     def _solve_start(self, program: ConicProgram, gap: float) -> RawResult:
         start = time.perf_counter()
         settings = start_settings(merged_settings(self.settings, False, program.tolerance), gap)
-        # ``program`` is Ruiz-equilibrated already (solve_kept's KeptScaling): Clarabel's own
-        # equilibration of it would change its rows by about 1 (docs/design.md §30.7)
-        settings["equilibrate_enable"] = False
         self.last_settings = settings
         solver, error = _new_solver(program, _cones(program), settings)
         return _result(solver, start, error)

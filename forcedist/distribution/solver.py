@@ -114,16 +114,24 @@ def solve_distribution(
                 return sol
             polish = "active-set"  # (it failed on this load: not again as a polish)
     if kept is not None:  # the kept equilibration and Solution template (docs/design.md §30)
-        if kept.scaling is None:
-            kept.scaling = KeptScaling(kept.program)
         backend.check(program)
         polisher = _polisher(kept, name) if polish == "dual-newton" else None
         if polisher is not None:
             start = START_GAP if solver is None and not solver_options else None
-            raw = backend.solve_kept(program, kept.scaling, polish=False, start=start)
+            if start is not None:
+                if kept.start_scaling is None:
+                    kept.start_scaling = KeptScaling(kept.program, uniform=True)
+                sc = kept.start_scaling
+            else:
+                if kept.scaling is None:
+                    kept.scaling = KeptScaling(kept.program)
+                sc = kept.scaling
+            raw = backend.solve_kept(program, sc, polish=False, start=start)
             sol = polisher.polish(layout, raw, program, backend)
             if sol is not None:
                 return sol
+        if kept.scaling is None:
+            kept.scaling = KeptScaling(kept.program)
         raw = backend.solve_kept(program, kept.scaling)
         if name in FAST_OBJECTIVES:  # (its Solution kernel made on first use)
             solved = kept.solved
@@ -162,6 +170,7 @@ class _Structure:
     check: ConeCheck | None = None
     x_ref: np.ndarray | None = None
     scaling: KeptScaling | None = None
+    start_scaling: KeptScaling | None = None
     solved: SolvedKernel | None = None
     newton: Any = None  # the dual Newton route's NewtonKernel, False where it does not apply
 
