@@ -232,14 +232,12 @@ class DualNewton:
         wn = math.sqrt(float(np.einsum("ib,ib->b", W, W)[0]))
         lam_top = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0])) + self.lam_unit * wn
         lam_top += 1e-300
-        X, g, phi, J = self._at(lam, W, True)
-        if J is None:  # (never: the Jacobian was asked for)
-            return None
+        X, g, phi, parts = self._project(lam, W)  # (J made only where a step needs it)
         phi0 = float(phi[0])
         reg = 0.0
         iters = 0
         done = False
-        eye = np.eye(6)
+        eye = _EYE6
         gesv = _dgesv()
         while True:
             res = math.sqrt(float(np.einsum("ib,ib->b", g, g)[0]))
@@ -251,7 +249,7 @@ class DualNewton:
             if not (iters < MAX_ITER and size <= DIVERGED * lam_top):
                 return None
             iters += 1
-            H = self._hessian_column(J)
+            H = self._hessian_column(self._jacobian(*parts))
             tr = float(np.trace(H))
             rel = min(1.0, res / (scale if scale > 0.0 else 1.0))
             H += (1e-13 * tr + reg * self.h_scale * rel + 1e-300) * eye
@@ -263,15 +261,13 @@ class DualNewton:
             accepted = False
             for _ls in range(30):
                 trial = lam + t * step
-                Xt, gt, pt, Jt = self._at(trial, W, True)
-                if Jt is None:  # (never)
-                    break
+                Xt, gt, pt, pa = self._project(trial, W)
                 rt = math.sqrt(float(np.einsum("ib,ib->b", gt, gt)[0]))
                 p1 = float(pt[0])
                 if p1 >= phi0 + ARMIJO * t * slope - 1e-14 * (abs(phi0) + 1.0) or (
                     rt <= (1.0 - ARMIJO * t) * res
                 ):
-                    lam, X, g, phi0, J = trial, Xt, gt, p1, Jt
+                    lam, X, g, phi0, parts = trial, Xt, gt, p1, pa
                     accepted = True
                     break
                 t *= 0.5
@@ -299,12 +295,8 @@ class DualNewton:
             return None
         if not (np.isfinite(X).all() and np.isfinite(lam).all()):
             return None
-        inv = self.__dict__.get("_inv")
-        if inv is None:
-            inv = np.empty_like(self.perm)
-            inv[self.perm] = np.arange(3 * m)
-            self.__dict__["_inv"] = inv
-        return X[inv, 0], lam[:, 0].copy(), iters, gap
+        # atom-major: x[3 k + j] = X[j m + k] (the inverse of the component-major order)
+        return X[:, 0].reshape(3, m).T.ravel(), lam[:, 0].copy(), iters, gap
 
     def _at(
         self, lam: np.ndarray, W: np.ndarray, jacobian: bool
@@ -318,6 +310,13 @@ class DualNewton:
         inside, 0 in the polar cone, ``a aᵀ / (1 + mu²) + (β mu / s) (I - u uᵀ)`` on the
         tangential block at the boundary (``a = (mu u, 1)``).
         """
+        X, g, phi, parts = self._project(lam, W)
+        return X, g, phi, (self._jacobian(*parts) if jacobian else None)
+
+    def _project(
+        self, lam: np.ndarray, W: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` and what :meth:`_jacobian` reads."""
         m, mu = self.m, self.mu
         V = (self.Gv @ lam).reshape(3, m, -1)
         t1, t2, n = V[0], V[1], V[2]
@@ -336,21 +335,32 @@ class DualNewton:
         X = X.reshape(3 * m, -1)
         g = W + self.Gc @ X
         phi = np.einsum("ib,ib->b", lam, W) - np.einsum("ib,ib->b", X * self.cw, X)
-        if not jacobian:
-            return X, g, phi, None
+        return X, g, phi, (inside, edge, safe, bm, u1, u2)
+
+    def _jacobian(
+        self,
+        inside: np.ndarray,
+        edge: np.ndarray,
+        safe: np.ndarray,
+        bm: np.ndarray,
+        u1: np.ndarray,
+        u2: np.ndarray,
+    ) -> np.ndarray:
+        """The ``J`` (6 m, B) of :meth:`_at` from its projection's intermediate arrays."""
+        m, mu = self.m, self.mu
         ins = inside.astype(float)
         k1 = self.k1 * edge
         k2 = np.where(edge, bm / safe, 0.0)
         m2 = mu * mu
         a1, a2 = mu * u1, mu * u2
-        J = np.empty((6, m, V.shape[2]))
+        J = np.empty((6, m, inside.shape[1]))
         J[0] = ins + k1 * a1 * a1 + k2 * (1.0 - u1 * u1)
         J[1] = ins + k1 * a2 * a2 + k2 * (1.0 - u2 * u2)
         J[2] = ins + k1
         J[3] = (k1 * m2 - k2) * u1 * u2
         J[4] = k1 * a1
         J[5] = k1 * a2
-        return X, g, phi, J.reshape(6 * m, -1)
+        return J.reshape(6 * m, -1)
 
     def _hessian(self, J: np.ndarray) -> np.ndarray:
         """``H = Σ G_k J_k G_kᵀ / (2 c_k)`` (B, 6, 6): minus the generalised Hessian of ``φ``."""
@@ -492,6 +502,9 @@ class DualNewton:
         inv[self.perm] = np.arange(3 * m)
         return NewtonResult(X[inv], lam, certified, iters, gap)
 
+
+_EYE6 = np.eye(6)
+_EYE6.flags.writeable = False
 
 _PAIR_A = np.array([0, 1, 2, 0, 0, 1])
 _PAIR_B = np.array([0, 1, 2, 1, 2, 2])

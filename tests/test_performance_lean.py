@@ -20,6 +20,7 @@ from test_dual_newton import _loads, _stance
 import forcedist as fd
 from forcedist.distribution import solver as fsolver
 from forcedist.distribution.fastpath import LeastNorm
+from forcedist import dual_newton
 from forcedist.dual_newton import DualNewton
 from forcedist.layout import Layout
 from forcedist.scaling import BETA_LIMITS, Scaling
@@ -173,3 +174,220 @@ def test_the_loose_start_is_polished_to_the_active_set_answer(frac):
         assert got.status == want.status == "optimal"
         scale = np.abs(want.forces).max()
         np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-9 * scale)
+
+
+# ----- the per-layout builds of a fresh solve, entry for entry against the old ones -------
+
+
+def _ring(n: int, mu: float, seed: int) -> fd.DistributionProblem:
+    """``n`` point contacts on a tilted ring (weights and mu drawn), under 10 kg."""
+    rng = np.random.default_rng(seed)
+    th = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    contacts = tuple(
+        fd.PointContact(
+            name=f"c{i}",
+            position=np.array([np.cos(t), np.sin(t), 0.05 * rng.normal()]),
+            normal=np.array([0.1 * rng.normal(), 0.1 * rng.normal(), 1.0]),
+            mu=mu * rng.uniform(0.8, 1.2),
+            weight=rng.uniform(0.5, 2.0),
+        )
+        for i, t in enumerate(th)
+    )
+    return fd.DistributionProblem(
+        contacts=contacts, body=fd.Body(mass=10.0, com=np.array([0.05, -0.03, 0.4]))
+    )
+
+
+def _old_iterate_column(dn: DualNewton, w: np.ndarray, lam0: np.ndarray):
+    """What ``solve_one`` did above ``ONE_ATOMS`` atoms: the batched method on one column."""
+    r = dn.solve(np.asarray(w, dtype=float)[:, None], np.asarray(lam0)[:, None])
+    if not r.certified[0]:
+        return None
+    return np.ascontiguousarray(r.X[:, 0]), r.lam[:, 0], int(r.iterations[0])
+
+
+@settings(max_examples=ci_examples(30, 8), deadline=None, derandomize=True)
+@given(
+    n=st.sampled_from([49, 64, 120]),
+    mu=st.sampled_from([0.05, 0.6, 5.0]),
+    load=st.sampled_from([1e-3, 1.0, 1e6]),
+    seed=st.integers(0, 1000),
+)
+def test_one_column_equals_the_batched_method_on_one_column(n, mu, load, seed):
+    """Above ``ONE_ATOMS`` atoms ``solve_one`` runs the batched iteration on one column
+    without its bookkeeping, its Hessian formed from ``G``: the same loads certified, the
+    same iterations, ``x`` and ``λ`` equal to rounding (1e-12 of their size); starts
+    perturbed from the least-norm duals, so that Newton takes steps.
+    """
+    p = _ring(n, mu, seed)
+    p = p.replace(body=fd.Body(mass=0.0, point=p.reference_point, wrench=p.wrench * load))
+    lay = Layout(p)
+    dn = DualNewton.of(lay)
+    assert dn is not None and dn.m > dual_newton.ONE_ATOMS
+    least = LeastNorm.of(lay)
+    rng = np.random.default_rng(seed)
+    steps = 0
+    for w in _loads(p, mu, 1.0, seed):
+        lam0 = least.duals(w[:, None])[:, 0] * rng.uniform(0.5, 1.5)
+        got, want = dn.solve_one(w, lam0), _old_iterate_column(dn, w, lam0)
+        assert (got is None) == (want is None)
+        if got is None or want is None:
+            continue
+        x, lam, iterations = want
+        assert got.iterations == iterations
+        steps += iterations
+        np.testing.assert_allclose(got.x, x, rtol=0, atol=1e-12 * np.abs(x).max())
+        np.testing.assert_allclose(got.lam, lam, rtol=0, atol=1e-12 * np.abs(lam).max())
+        np.testing.assert_array_equal(got.residual, dn.G @ got.x + w)
+    assert steps > 0
+
+
+def _old_hessian_products(G: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``DualNewton.Q`` as the loop over the six blocks made it."""
+    m = len(c)
+    S = G.reshape(6, m, 3)
+    Sa = [np.ascontiguousarray(S[:, :, a]) for a in range(3)]
+    Q = np.empty((36, 6 * m))
+    for p, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
+        q = np.multiply(Sa[a][:, None, :], Sa[b][None, :, :])
+        q /= 2.0 * c
+        if a != b:
+            q = q + q.transpose(1, 0, 2)
+        Q[:, p * m : (p + 1) * m] = q.reshape(36, m)
+    return Q
+
+
+@pytest.mark.parametrize("m", [1, 2, 7, 100])
+def test_hessian_products_equal_the_block_loop(m):
+    """``Q`` in one broadcast is the six-block loop's, bit for bit; ``H`` from ``G``
+    directly (one load) is ``Q @ J``'s to rounding, on random ``J`` of any sign.
+    """
+    rng = np.random.default_rng(m)
+    G = rng.normal(size=(6, 3 * m)) * 10.0 ** rng.uniform(-3, 3, size=(1, 3 * m))
+    c = rng.uniform(0.1, 5.0, m)
+    dn = DualNewton(G, c, np.full(m, 0.6))
+    np.testing.assert_array_equal(dn.Q, _old_hessian_products(G, c))
+    J = rng.normal(size=(6 * m, 1))
+    H = dn._hessian(J)[0]
+    np.testing.assert_allclose(dn._hessian_column(J), H, rtol=0, atol=1e-13 * np.abs(H).max())
+
+
+def test_atoms_equal_the_dataclass_constructor():
+    """Atoms made as one dict are the frozen dataclass's objects (fields, equality)."""
+    from forcedist.contacts import Atom
+
+    p = fd.load_problem(QUAD)
+    for c in p.contacts + _ring(3, 0.6, 1).contacts:
+        for a in c.atoms():
+            b = Atom(a.position, a.frame, a.mu, a.torsion)
+            assert a == b and list(a.__dict__) == list(b.__dict__)
+            assert all(a.__dict__[k] is b.__dict__[k] for k in b.__dict__)
+            assert a.size == b.size and type(a) is Atom
+
+
+def test_layout_arrays_equal_the_per_contact_ones():
+    """Centres, offsets and weights of layouts of point, soft-finger and surface contacts
+    equal those read contact by contact; the kept weight diagonal is returned as a copy.
+    """
+    for path in sorted(PROBLEMS.glob("*.toml")):
+        p = fd.load_problem(path)
+        if not isinstance(p, fd.DistributionProblem):
+            continue
+        lay = Layout(p)
+        centres = np.array([c.position for c in lay.contacts], dtype=float).reshape(lay.n, 3)
+        np.testing.assert_array_equal(lay._centres, centres)
+        sizes = np.array([a.size for a in lay.atoms], dtype=int)
+        np.testing.assert_array_equal(lay.offsets, np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+        assert lay.nx == int(sizes.sum())
+        d = lay.weight_diagonal()
+        d[:] = -1.0
+        np.testing.assert_array_equal(lay.weight_diagonal(), Layout(p).weight_diagonal())
+
+
+def _old_cones(builder) -> list:
+    """``ProgramBuilder._cones`` as the loop over every dimension made it."""
+    from forcedist.conic import Cone, _cone
+
+    cones: list = []
+    for _, blk in builder._order():
+        for dim in blk.dims:
+            if cones and blk.kind in ("zero", "nonneg") and cones[-1].kind == blk.kind:
+                cones[-1] = Cone(blk.kind, cones[-1].dim + dim)
+            else:
+                cones.append(_cone(blk.kind, dim, blk.alpha))
+    return cones
+
+
+def test_program_cones_and_ruiz_blocks_equal_the_old_loops():
+    """Cones of mixed blocks (zero, nonneg, soc of several sizes, pow3), and the zero rows
+    and Ruiz block starts from one pass, equal the per-dimension loops' (every shipped
+    distribution problem under every objective it builds as one program).
+    """
+    from forcedist import scaling
+    from forcedist.conic import ProgramBuilder
+
+    b = ProgramBuilder(4)
+    b.add_triplets("soc", np.array([0, 1, 2]), np.array([0, 1, 2]), np.ones(3), np.zeros(5), [3, 2])
+    b.add_triplets("zero", np.array([0]), np.array([3]), np.ones(1), np.zeros(1))
+    b.add_triplets("nonneg", np.array([0]), np.array([0]), np.ones(1), np.zeros(2))
+    b.add_triplets("soc", np.array([0]), np.array([1]), np.ones(1), np.zeros(6), [3, 3])
+    b.add_triplets("pow3", np.array([0]), np.array([2]), np.ones(1), np.zeros(3), None, 0.3)
+    b.add_triplets("nonneg", np.array([0]), np.array([1]), np.ones(1), np.zeros(1))
+    programs = [b.build(None, np.zeros(4))]
+    assert b._cones() == _old_cones(b)
+    from forcedist.distribution.objectives import get_objective
+
+    for path in sorted(PROBLEMS.glob("*.toml")):
+        p = fd.load_problem(path)
+        if isinstance(p, fd.DistributionProblem):
+            programs.append(get_objective("min_norm").build(Layout(p), {}))
+    for prog in programs:
+        zero, starts = scaling._zero_and_starts(prog)
+        np.testing.assert_array_equal(zero, scaling._zero_rows(prog))
+        np.testing.assert_array_equal(starts, scaling._groups(scaling._block_ids(prog))[1])
+
+
+def test_the_uniform_scaling_shares_a_and_equals_the_product():
+    """``Scaling.apply`` with ``D = E = 1`` passes ``A`` on as it is (``A`` times 1.0)."""
+    from forcedist.distribution.objectives import get_objective
+
+    prog = get_objective("min_norm").build(Layout(fd.load_problem(QUAD)), {})
+    sc = Scaling.uniform(prog)
+    out = sc.apply(prog)
+    assert out.A is prog.A
+    np.testing.assert_array_equal(out.A.data, prog.A.data * sc.a_factors(prog.A))
+    np.testing.assert_array_equal(out.P.data, prog.P.data * sc.p_factors(prog.P))
+
+
+@settings(max_examples=ci_examples(24, 8), deadline=None, derandomize=True)
+@given(
+    n=st.sampled_from([4, 60]),
+    mu=st.sampled_from([1e-3, 0.6, 50.0]),
+    load=st.sampled_from([1e-3, 1.0, 1e6]),
+    length=st.sampled_from([1e-3, 1.0, 1e3]),
+    seed=st.integers(0, 1000),
+)
+def test_the_fresh_one_shot_polish_equals_the_active_set_route(n, mu, load, length, seed):
+    """``forcedist.solve(fast_path=False)`` of a structure built afresh (its loose start on
+    the uniformly scaled program, Clarabel equilibrating): the active-set route's status
+    and forces (to that route's own error), its settings reported, at loads 1e-3..1e6,
+    lengths 1e-3..1e3 and mu 1e-3..50.
+    """
+    import strategies as strat
+
+    base = strat.scale_problem(_ring(n, mu, seed), load, length)
+    for w in _loads(base, mu, length, seed)[:4]:
+        q = base.replace(body=fd.Body(mass=0.0, point=base.reference_point, wrench=w))
+        fsolver.clear_structures()
+        got = fd.solve(q, fast_path=False)
+        want = fd.solve(q, fast_path=False, polish="active-set")
+        assert got.status == want.status
+        if got.solver == f"clarabel + {fsolver.POLISH_LABEL}":
+            used = got.info["solver_settings"]
+            assert used["tol_gap_abs"] == fsolver.START_GAP
+            assert used["iterative_refinement_enable"] is False
+        if got.status == "optimal":
+            scale = np.abs(want.forces).max()
+            np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-5 * scale)
+            assert got.check().passed
+    fsolver.clear_structures()
