@@ -124,7 +124,7 @@ class DualNewton:
         self.h_scale = float(np.sum(G * G / (2.0 * np.repeat(self.c, 3)))) / 6.0
 
     @property
-    def Q(self) -> np.ndarray:
+    def Q(self) -> np.ndarray:  # noqa: N802 (the method's own symbol)
         """The Hessian's products ``Q`` (36, 6 m) of :meth:`_hessian` (made on first use)."""
         Q = self.__dict__.get("_Q")
         if Q is None:

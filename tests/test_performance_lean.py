@@ -18,9 +18,9 @@ from hypothesis import strategies as st
 from test_dual_newton import _loads, _stance
 
 import forcedist as fd
+from forcedist import dual_newton
 from forcedist.distribution import solver as fsolver
 from forcedist.distribution.fastpath import LeastNorm
-from forcedist import dual_newton
 from forcedist.dual_newton import DualNewton
 from forcedist.layout import Layout
 from forcedist.scaling import BETA_LIMITS, Scaling
