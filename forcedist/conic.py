@@ -263,8 +263,10 @@ def _upper_csc(P: Any, n: int) -> bool:
     """Whether ``P`` is an (n, n) CSC matrix of sorted, upper-triangular, non-zero entries."""
     if not (isinstance(P, sp.csc_matrix) and P.shape == (n, n) and P.has_sorted_indices):
         return False
-    cols = np.repeat(np.arange(n), np.diff(P.indptr))
-    return bool((P.indices <= cols).all() and (P.data != 0.0).all())
+    # sorted rows: a column's entries lie on or above the diagonal when its last one does
+    ends = P.indptr[1:]
+    full = np.flatnonzero(ends > P.indptr[:-1])
+    return bool((P.indices[ends[full] - 1] <= full).all() and (P.data != 0.0).all())
 
 
 def diagonal_csc(d: np.ndarray) -> sp.csc_matrix:

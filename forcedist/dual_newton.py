@@ -179,7 +179,7 @@ class DualNewton:
             or not atoms
             or layout.nx != 3 * len(atoms)
             or layout.nx > 3000
-            or any(a.torsion is not None for a in atoms)
+            or bool(layout._soft.any())
             or layout.problem.constraints
         ):
             return None

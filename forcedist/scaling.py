@@ -244,8 +244,8 @@ class Scaling:
         m, nv = program.A.shape
         scaling = cls(np.ones(nv), np.ones(m), 1.0, 1.0, _zero_rows(program))
         beta = scaling._beta(program.b, program.scale)
-        P = _Entries.of_symmetric(program.P)
-        p_top = float(P.values.max()) * beta**2 if P.values.size else 0.0
+        P = _csc(program.P)  # (both triangles hold the same values: the largest is the stored)
+        p_top = float(np.abs(P.data).max()) * beta**2 if P.data.size else 0.0
         return dataclasses.replace(scaling, beta=beta, cost=_cost(p_top, beta * program.q))
 
     def _beta(self, b: np.ndarray, hint: float | None) -> float:

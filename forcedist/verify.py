@@ -106,6 +106,7 @@ def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray
             np.where(np.isfinite(lo), np.abs(lo), 0.0), np.where(np.isfinite(hi), np.abs(hi), 0.0)
         )
     dense = layout.nx <= DENSE_NX
+    half = np.arctan(mu)
     G: Any = layout.G
     if dense and not isinstance(G, np.ndarray):  # (a sparse G)
         G = G.toarray()
@@ -123,7 +124,7 @@ def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray
         M.toarray() if dense else M,
         size,
         np.concatenate([np.ones(layout.n), row_norms]),
-        (np.cos(np.arctan(mu)), np.sin(np.arctan(mu))),
+        (np.cos(half), np.sin(half)),
     )
 
 
@@ -136,7 +137,9 @@ def _static(layout: Layout) -> _Static:
         and st.cone is layout.cone
     ):
         return st
-    soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
+    soft = layout.__dict__.get("_soft")  # (the layout's own torsion flags, when it has them)
+    if soft is None or soft.shape != (len(layout.atoms),):
+        soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
     rows = _bound_rows(layout)
     norms = _force_row_norms(layout)
     st = _Static(

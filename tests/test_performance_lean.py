@@ -391,3 +391,35 @@ def test_the_fresh_one_shot_polish_equals_the_active_set_route(n, mu, load, leng
             np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-5 * scale)
             assert got.check().passed
     fsolver.clear_structures()
+
+
+def test_upper_csc_equals_the_per_entry_test():
+    """The last-entry test of ``_upper_csc`` is the per-entry one on sorted CSC matrices:
+    upper, with an entry below the diagonal, empty columns, stored zeros, unsorted.
+    """
+    import scipy.sparse as sp
+
+    from forcedist.conic import _upper_csc
+
+    def old(P, n):
+        if not (isinstance(P, sp.csc_matrix) and P.shape == (n, n) and P.has_sorted_indices):
+            return False
+        cols = np.repeat(np.arange(n), np.diff(P.indptr))
+        return bool((P.indices <= cols).all() and (P.data != 0.0).all())
+
+    rng = np.random.default_rng(5)
+    seen = set()
+    for k in range(300):
+        n = int(rng.integers(1, 8))
+        D = rng.normal(size=(n, n)) * (rng.random((n, n)) < 0.4)
+        if k % 3:
+            D = np.triu(D)
+        P = sp.csc_matrix(D)
+        if k % 7 == 0 and P.nnz:
+            P.data[0] = 0.0  # a stored zero
+        if k % 11 == 0 and P.nnz > 1:
+            P.indices[: P.indptr[1]] = P.indices[: P.indptr[1]][::-1].copy()
+            P.has_sorted_indices = False
+        seen.add(old(P, n))
+        assert _upper_csc(P, n) == old(P, n)
+    assert seen == {True, False}
