@@ -183,10 +183,11 @@ class DualNewton:
             or layout.problem.constraints
         ):
             return None
-        mu = np.array([a.mu for a in atoms], dtype=float)
+        mu = np.array(layout.atom_mu)
         if not np.all(np.isfinite(mu) & (mu > 0.0)):
             return None
-        if any(ct.fn_min > 0.0 or ct.fn_max != math.inf for ct in layout.contacts):
+        lo, hi = layout.normal_bounds
+        if (lo > 0.0).any() or (hi != math.inf).any():
             return None  # (fn_max is a float, never nan: finite unless +inf)
         wd = layout.weight_diagonal()
         c = wd[0::3]

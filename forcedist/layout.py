@@ -261,6 +261,22 @@ class Layout:
         return self._aggregate_csr(rM.ravel(), extra)
 
     @functools.cached_property
+    def atom_mu(self) -> np.ndarray:
+        """Each atom's own friction coefficient, shape ``(na,)`` (read only; made once)."""
+        mu = np.array([a.mu for a in self.atoms], dtype=float)
+        mu.flags.writeable = False
+        return mu
+
+    @functools.cached_property
+    def normal_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each contact's ``(fn_min, fn_max)`` [N], shapes ``(n,)`` (read only; made once)."""
+        lo = np.array([c.fn_min for c in self.contacts], dtype=float)
+        hi = np.array([c.fn_max for c in self.contacts], dtype=float)
+        lo.flags.writeable = False
+        hi.flags.writeable = False
+        return lo, hi
+
+    @functools.cached_property
     def normal_matrix(self) -> sp.csr_matrix:
         """Sparse ``(n, nx)``: each contact's total normal force ``fn`` [N] (lazy)."""
         # direct CSR: contact i's atoms are consecutive, in column order
@@ -348,7 +364,7 @@ class Layout:
         spec = cone or self.cone
         na = len(self.atoms)
         if mu is None:
-            mus = [a.mu for a in self.atoms]
+            mus = self.atom_mu.tolist()
         else:
             mu_c = np.asarray(mu, dtype=float)
             mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
@@ -401,8 +417,7 @@ class Layout:
         Per contact in order: its lower row (``fn_min > 0``), then its upper row (finite
         ``fn_max``).
         """
-        lo = np.array([c.fn_min for c in self.contacts], dtype=float)
-        hi = np.array([c.fn_max for c in self.contacts], dtype=float)
+        lo, hi = self.normal_bounds
         has_lo, has_hi = lo > 0.0, np.isfinite(hi)
         if not (has_lo.any() or has_hi.any()):
             return

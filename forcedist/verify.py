@@ -97,7 +97,7 @@ DENSE_NX = 200
 
 def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray) -> _Kernel:
     off = np.asarray(layout.offsets, dtype=int)
-    mu = np.asarray([a.mu for a in layout.atoms], dtype=float)
+    mu = layout.atom_mu
     plain = mu <= 0.0
     exact = ~plain & np.isfinite(mu) & (layout.cone.type == "exact")
     M, lo, hi = rows
@@ -147,10 +147,7 @@ def _static(layout: Layout) -> _Static:
         layout.problem.constraints,
         _spread(layout),
         _implied_force(layout),
-        max(
-            (float(c.fn_max) for c in layout.contacts if math.isfinite(c.fn_max) and c.fn_max > 0),
-            default=0.0,
-        ),
+        _top_bound(layout.normal_bounds[1]),
         _metric(layout),
         soft,
         rows,
@@ -160,6 +157,12 @@ def _static(layout: Layout) -> _Static:
     )
     layout.__dict__["_gate_static"] = st
     return st
+
+
+def _top_bound(hi: np.ndarray) -> float:
+    """The largest finite ``fn_max > 0`` [N], else 0."""
+    fin = hi[np.isfinite(hi) & (hi > 0.0)]
+    return float(fin.max()) if fin.size else 0.0
 
 
 def _spread(layout: Layout) -> float:
@@ -176,7 +179,8 @@ def _spread(layout: Layout) -> float:
 
 
 def _implied_force(layout: Layout) -> float:
-    best = max((float(c.fn_min) for c in layout.contacts), default=0.0)
+    lo = layout.normal_bounds[0]
+    best = float(lo.max()) if lo.size else 0.0
     for con in layout.problem.constraints:
         norms = np.linalg.norm(con.C, axis=1)
         gap = np.maximum(np.maximum(con.lower, 0.0), np.maximum(-con.upper, 0.0))
@@ -490,8 +494,7 @@ def _bound_rows(layout: Layout) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
     """
     from .layout import linear_rows
 
-    lo = np.array([c.fn_min for c in layout.contacts], dtype=float)
-    hi = np.array([c.fn_max for c in layout.contacts], dtype=float)
+    lo, hi = layout.normal_bounds
     if not layout.problem.constraints:  # (the contacts' fn alone: no sparse stacking)
         return layout.normal_matrix, lo, hi  # (read only, as the layout's own)
     M, c_lo, c_hi = linear_rows(layout)
