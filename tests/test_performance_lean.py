@@ -423,3 +423,35 @@ def test_upper_csc_equals_the_per_entry_test():
         seen.add(old(P, n))
         assert _upper_csc(P, n) == old(P, n)
     assert seen == {True, False}
+
+
+def test_start_duals_equal_the_general_route():
+    """Clarabel's lean start (``z`` read on the equilibrium rows only) gives the general
+    route's unscaled equilibrium duals bit for bit, and ``(None, t)`` on an infeasible load.
+    """
+    from forcedist.backends import get_backend
+    from forcedist.backends.base import KeptScaling
+    from forcedist.distribution.objectives import get_objective
+
+    backend = get_backend(None)
+    p = _ring(60, 0.6, 2)
+    lay = Layout(p)
+    prog = get_objective("min_norm").build(lay, {})
+    eq = prog.rows["equilibrium"]
+    for uniform in (True, False):
+        kept = KeptScaling(prog, uniform=uniform)
+        for k, w in enumerate(_loads(p, 0.6, 1.0, 2)):
+            b = prog.b.copy()
+            b[eq] = -w
+            q = prog.__class__(
+                prog.P, prog.q, prog.A, b, prog.cones, prog.tolerance, None, prog.rows
+            )
+            lean = backend.start_duals(q, kept, eq, fsolver.START_GAP)
+            raw = backend.solve_kept(q, kept, polish=False, start=fsolver.START_GAP)
+            want = fsolver.equilibrium_duals(q, raw)
+            assert lean is not None
+            if raw.claimed == "infeasible":
+                assert lean[0] is None and k == 7  # (the pull away from the ground)
+            else:
+                assert raw.status == "optimal" and want is not None
+                np.testing.assert_array_equal(lean[0], want)

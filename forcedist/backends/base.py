@@ -177,6 +177,19 @@ class Backend(abc.ABC):
         raw = sc.unscale(refined(scaled, inner) if polish else inner)
         return self.second_scaling(program, raw, polish)
 
+    def start_duals(
+        self, program: ConicProgram, kept: KeptScaling, rows: slice, gap: float
+    ) -> tuple[np.ndarray | None, float] | None:
+        """The duals of ``rows`` of :meth:`solve_kept` ``(program, kept, False, gap)``, lean.
+
+        For a caller that refines the answer from those multipliers alone (docs/design.md
+        §30.7): ``(z[rows], time [s])`` in ``program``'s units when the solver claims a
+        full-accuracy optimum with finite ``x`` and ``z[rows]``, ``(None, time)`` when it
+        claims infeasibility or unboundedness, and ``None`` where this backend has no such
+        route or anything else happened (the caller then takes :meth:`solve_kept`).
+        """
+        return None
+
     def _solve_scaled(
         self, program: ConicProgram, scaling: Scaling, polish: bool = True
     ) -> RawResult:

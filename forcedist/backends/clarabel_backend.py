@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 from typing import Any
@@ -12,7 +13,14 @@ import scipy.sparse as sp
 
 from ..conic import ConicProgram
 from ..errors import InputError, SolverError
-from .base import Backend, PersistentSolver, RawResult, csc_with_values, same_structure
+from .base import (
+    Backend,
+    KeptScaling,
+    PersistentSolver,
+    RawResult,
+    csc_with_values,
+    same_structure,
+)
 from .settings import merged
 
 _STATUS = {
@@ -218,6 +226,38 @@ class ClarabelBackend(Backend):
         self.last_settings = settings
         solver, error = _new_solver(program, _cones(program), settings)
         return _result(solver, start, error)
+
+    def start_duals(
+        self, program: ConicProgram, kept: KeptScaling, rows: slice, gap: float
+    ) -> tuple[np.ndarray | None, float] | None:
+        """As :meth:`Backend.start_duals`: Clarabel's ``z`` read only on ``rows``.
+
+        The same solve as :meth:`solve_kept` with ``start=gap`` (kept scaling, the loose
+        settings of :meth:`_solve_start`); its ``x`` is only tested finite, and ``z[rows]``
+        is unscaled as :meth:`~forcedist.scaling.Scaling.unscale` does, entry for entry.
+        """
+        if not kept.fits(program):
+            return None
+        sc, scaled = kept.scaled(program)
+        start = time.perf_counter()
+        settings = start_settings(merged_settings(self.settings, False, scaled.tolerance), gap)
+        self.last_settings = settings
+        solver, _ = _new_solver(scaled, _cones(scaled), settings)
+        if solver is None:
+            return None
+        try:
+            sol = solver.solve()
+        except Exception:  # (the general route reports it)
+            return None
+        elapsed = time.perf_counter() - start
+        status, claimed = _STATUS.get(str(sol.status).split(".")[-1], ("", ""))
+        if status in ("infeasible", "unbounded"):
+            return None, elapsed
+        if status != "optimal" or not all(map(math.isfinite, sol.x)):
+            return None  # (reduced accuracy, a failure: the general route and its recovery)
+        z = np.array(sol.z[rows], dtype=float)
+        y = sc.row[rows] * z / (sc.cost * sc.beta)
+        return (y if all(map(math.isfinite, y.tolist())) else None), elapsed
 
     def _persistent(self, program: ConicProgram) -> PersistentSolver:
         return ClarabelPersistent(program, self.settings)

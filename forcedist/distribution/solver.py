@@ -126,8 +126,13 @@ def solve_distribution(
                 if kept.scaling is None:
                     kept.scaling = KeptScaling(kept.program)
                 sc = kept.scaling
-            raw = backend.solve_kept(program, sc, polish=False, start=start)
-            sol = polisher.polish(layout, raw, program, backend)
+            lean = None if start is None else backend.start_duals(program, sc, kept.eq, start)
+            if lean is not None:  # (the solver's equilibrium duals alone)
+                lam0, took = lean
+                sol = None if lam0 is None else polisher.polish_from(layout, lam0, took, backend)
+            else:
+                raw = backend.solve_kept(program, sc, polish=False, start=start)
+                sol = polisher.polish(layout, raw, program, backend)
             if sol is not None:
                 return sol
         if kept.scaling is None:
