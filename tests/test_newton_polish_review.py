@@ -362,12 +362,14 @@ def test_an_infeasible_load_keeps_its_certificate_on_both_routes(route, monkeypa
     q = _with_load(p, w)
     calls = []
     # (the polished route's loose start, docs/design.md §30.7, is an interior-point solve too,
-    # and so is the Distributor's solve for the multipliers alone)
+    # read in full or for its equilibrium duals alone, and so is the Distributor's solve for
+    # the multipliers alone)
     for cls, name in (
         (cb.ClarabelPersistent, "solve"),
         (cb.ClarabelPersistent, "scaled_multipliers"),
         (cb.ClarabelBackend, "_solve"),
         (cb.ClarabelBackend, "_solve_start"),
+        (cb.ClarabelBackend, "start_duals"),
     ):
         real = getattr(cls, name)
 

@@ -10,6 +10,8 @@ independent active-set route.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import PROBLEMS, ci_examples
@@ -443,9 +445,7 @@ def test_start_duals_equal_the_general_route():
         for k, w in enumerate(_loads(p, 0.6, 1.0, 2)):
             b = prog.b.copy()
             b[eq] = -w
-            q = prog.__class__(
-                prog.P, prog.q, prog.A, b, prog.cones, prog.tolerance, None, prog.rows
-            )
+            q = dataclasses.replace(prog, b=b)
             lean = backend.start_duals(q, kept, eq, fsolver.START_GAP)
             raw = backend.solve_kept(q, kept, polish=False, start=fsolver.START_GAP)
             want = fsolver.equilibrium_duals(q, raw)

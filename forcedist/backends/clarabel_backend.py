@@ -250,7 +250,7 @@ class ClarabelBackend(Backend):
         except Exception:  # (the general route reports it)
             return None
         elapsed = time.perf_counter() - start
-        status, claimed = _STATUS.get(str(sol.status).split(".")[-1], ("", ""))
+        status, _ = _STATUS.get(str(sol.status).split(".")[-1], ("", ""))
         if status in ("infeasible", "unbounded"):
             return None, elapsed
         if status != "optimal" or not all(map(math.isfinite, sol.x)):
