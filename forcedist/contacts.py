@@ -97,7 +97,7 @@ _NEW = object.__new__
 _SET = object.__setattr__
 
 
-def _atom(position: np.ndarray, frame: np.ndarray, mu: float, torsion: float | None = None) -> Atom:
+def new_atom(position: np.ndarray, frame: np.ndarray, mu: float, torsion: float | None = None) -> Atom:
     """``Atom(position, frame, mu, torsion)``, its fields set as one dict.
 
     The same object (fields, equality, hash) as the frozen dataclass's constructor makes,
@@ -177,7 +177,7 @@ class Contact:
 
     def atoms(self) -> list[Atom]:
         """The point atoms that represent this contact."""
-        return [_atom(self.position, self.frame, self.mu)]
+        return [new_atom(self.position, self.frame, self.mu)]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -212,7 +212,7 @@ class SoftFingerContact(Contact):
 
     def atoms(self) -> list[Atom]:
         """One atom at ``position`` with the torsion radius ``gamma``."""
-        return [_atom(self.position, self.frame, self.mu, self.torsion)]
+        return [new_atom(self.position, self.frame, self.mu, self.torsion)]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -269,7 +269,7 @@ class SurfaceContact(Contact):
 
     def atoms(self) -> list[Atom]:
         """One point atom per polygon vertex."""
-        return [_atom(p, self.frame, self.mu) for p in self.vertices]
+        return [new_atom(p, self.frame, self.mu) for p in self.vertices]
 
 
 def _polygon_centroid(verts: np.ndarray, n: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from . import _validate as v
 from .cones import ConeSpec, cone_rows
 from .conic import ProgramBuilder
-from .contacts import Atom, Contact
+from .contacts import Atom, Contact, new_atom
 from .errors import InputError
 
 
@@ -177,15 +177,20 @@ class Layout:
     def __init__(self, problem: ContactProblem, wrench: np.ndarray | None = None) -> None:
         self.problem = problem
         self.contacts = problem.contacts
-        per = [c.atoms() for c in self.contacts]
-        self.atoms: list[Atom] = [a for own in per for a in own]
+        plain = Contact.atoms  # (a point contact's one atom, made here without the call)
+        if all(type(c).atoms is plain for c in self.contacts):
+            self.atoms: list[Atom] = [new_atom(c.position, c.frame, c.mu) for c in self.contacts]
+            self.atom_contact: list[int] = list(range(len(self.atoms)))
+        else:
+            per = [c.atoms() for c in self.contacts]
+            self.atoms = [a for own in per for a in own]
+            counts = [len(own) for own in per]
+            self.atom_contact = (
+                list(range(len(per)))
+                if counts.count(1) == len(counts)  # (one atom per contact)
+                else np.repeat(np.arange(len(per)), counts).tolist()
+            )
         na = len(self.atoms)
-        counts = [len(own) for own in per]
-        self.atom_contact: list[int] = (
-            list(range(len(per)))
-            if counts.count(1) == len(counts)  # (one atom per contact)
-            else np.repeat(np.arange(len(per)), counts).tolist()
-        )
         soft_list = [a.torsion is not None for a in self.atoms]
         soft = np.array(soft_list, dtype=bool)
         sizes = soft.astype(int) + 3  # (Atom.size: 3, or 4 with a torsion)

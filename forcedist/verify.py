@@ -173,7 +173,11 @@ def _spread(layout: Layout) -> float:
         positions = np.array([a.position for a in layout.atoms])
     pts = positions - layout.reference_point
     spread = float(np.max(np.linalg.norm(pts, axis=1)))
-    gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
+    soft = layout.__dict__.get("_soft")
+    if soft is not None and soft.shape == (len(layout.atoms),) and not soft.any():
+        gamma = 0.0  # (no torsion, from the layout's own flags)
+    else:
+        gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
     spread = max(spread, float(gamma))
     return spread if math.isfinite(spread) and spread > 0.0 else 1.0
 
@@ -303,6 +307,9 @@ def atom_mus(layout: Layout, cone_mu: np.ndarray | None) -> list[float]:
 def _metric(layout: Layout) -> np.ndarray:
     """``S`` with ``S x`` in [N]: torsional moments divided by their radius, shape ``(nx,)``."""
     s = np.ones(layout.nx)
+    soft = layout.__dict__.get("_soft")
+    if soft is not None and soft.shape == (len(layout.atoms),) and not soft.any():
+        return s  # (no torsion: the layout's own flags say so without a pass)
     for k, a in enumerate(layout.atoms):
         if a.torsion is not None:
             s[layout.offsets[k] + 3] = 1.0 / a.torsion
