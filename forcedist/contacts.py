@@ -97,7 +97,9 @@ _NEW = object.__new__
 _SET = object.__setattr__
 
 
-def new_atom(position: np.ndarray, frame: np.ndarray, mu: float, torsion: float | None = None) -> Atom:
+def new_atom(
+    position: np.ndarray, frame: np.ndarray, mu: float, torsion: float | None = None
+) -> Atom:
     """``Atom(position, frame, mu, torsion)``, its fields set as one dict.
 
     The same object (fields, equality, hash) as the frozen dataclass's constructor makes,
