@@ -233,8 +233,9 @@ class DualNewton:
         wn = math.sqrt(float(np.einsum("ib,ib->b", W, W)[0]))
         lam_top = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0])) + self.lam_unit * wn
         lam_top += 1e-300
-        X, g, phi, parts = self._project(lam, W)  # (J made only where a step needs it)
-        phi0 = float(phi[0])
+        # (J, φ and the slope made only where a step or the line search reads them)
+        X, g, _, parts = self._project(lam, W, False)
+        phi0: float | None = None
         reg = 0.0
         iters = 0
         done = False
@@ -257,17 +258,23 @@ class DualNewton:
             _, _, step, info = gesv(H, g)
             if info > 0:  # (np.linalg.solve: a singular H; least squares instead)
                 step = np.linalg.lstsq(H, g[:, 0], rcond=None)[0][:, None]
-            slope = float(np.einsum("ib,ib->b", g, step)[0])
+            slope: float | None = None
             t = 1.0
             accepted = False
             for _ls in range(30):
                 trial = lam + t * step
-                Xt, gt, pt, pa = self._project(trial, W)
+                Xt, gt, _, pa = self._project(trial, W, False)
                 rt = math.sqrt(float(np.einsum("ib,ib->b", gt, gt)[0]))
-                p1 = float(pt[0])
-                if p1 >= phi0 + ARMIJO * t * slope - 1e-14 * (abs(phi0) + 1.0) or (
-                    rt <= (1.0 - ARMIJO * t) * res
-                ):
+                ok = rt <= (1.0 - ARMIJO * t) * res
+                p1: float | None = None
+                if not ok:  # Armijo on φ (as _iterate's test, the other half)
+                    if phi0 is None:
+                        phi0 = float(self._phi(lam, W, X)[0])
+                    if slope is None:
+                        slope = float(np.einsum("ib,ib->b", g, step)[0])
+                    p1 = float(self._phi(trial, W, Xt)[0])
+                    ok = p1 >= phi0 + ARMIJO * t * slope - 1e-14 * (abs(phi0) + 1.0)
+                if ok:
                     lam, X, g, phi0, parts = trial, Xt, gt, p1, pa
                     accepted = True
                     break
@@ -311,13 +318,19 @@ class DualNewton:
         inside, 0 in the polar cone, ``a aᵀ / (1 + mu²) + (β mu / s) (I - u uᵀ)`` on the
         tangential block at the boundary (``a = (mu u, 1)``).
         """
-        X, g, phi, parts = self._project(lam, W)
-        return X, g, phi, (self._jacobian(*parts) if jacobian else None)
+        X, g, _, parts = self._project(lam, W, False)
+        return X, g, self._phi(lam, W, X), (self._jacobian(*parts) if jacobian else None)
+
+    def _phi(self, lam: np.ndarray, W: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``φ(λ)`` (B,) from ``x(λ)``: the expression of :meth:`_project`, bit for bit."""
+        return np.einsum("ib,ib->b", lam, W) - np.einsum("ib,ib->b", X * self.cw, X)
 
     def _project(
-        self, lam: np.ndarray, W: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
-        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` and what :meth:`_jacobian` reads."""
+        self, lam: np.ndarray, W: np.ndarray, with_phi: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[np.ndarray, ...]]:
+        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` (unless not ``with_phi``) and
+        what :meth:`_jacobian` reads.
+        """
         m, mu = self.m, self.mu
         V = (self.Gv @ lam).reshape(3, m, -1)
         t1, t2, n = V[0], V[1], V[2]
@@ -335,7 +348,7 @@ class DualNewton:
         X[2] = np.where(inside, n, beta)
         X = X.reshape(3 * m, -1)
         g = W + self.Gc @ X
-        phi = np.einsum("ib,ib->b", lam, W) - np.einsum("ib,ib->b", X * self.cw, X)
+        phi = self._phi(lam, W, X) if with_phi else None
         return X, g, phi, (inside, edge, safe, bm, u1, u2)
 
     def _jacobian(

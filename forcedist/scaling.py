@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -337,9 +338,11 @@ class Scaling:
         A, P = _csc(program.A), _csc(program.P)
         if (self.row == 1.0).all() and (self.col == 1.0).all():  # (uniform: A times 1.0)
             As = A
+            pf: Any = self.cost * self.beta**2  # (p_factors' every entry: c β² 1.0 1.0)
         else:
             As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
-        Ps = sp.csc_matrix((P.data * self.p_factors(P), P.indices, P.indptr), shape=P.shape)
+            pf = self.p_factors(P)
+        Ps = sp.csc_matrix((P.data * pf, P.indices, P.indptr), shape=P.shape)
         return ConicProgram(
             Ps,
             self.q(program.q),
