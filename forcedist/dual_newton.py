@@ -328,8 +328,9 @@ class DualNewton:
     def _project(
         self, lam: np.ndarray, W: np.ndarray, with_phi: bool = True
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[np.ndarray, ...]]:
-        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` (unless not ``with_phi``) and
-        what :meth:`_jacobian` reads.
+        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` and what :meth:`_jacobian` reads.
+
+        ``φ`` is ``None`` unless ``with_phi``.
         """
         m, mu = self.m, self.mu
         V = (self.Gv @ lam).reshape(3, m, -1)
