@@ -200,7 +200,6 @@ class Layout:
         self.w = problem.wrench if wrench is None else np.asarray(wrench, dtype=float)
         self.cone = problem.cone
         n = len(self.contacts)
-        ac = np.asarray(self.atom_contact, dtype=int)
         frames = np.array([a.frame for a in self.atoms], dtype=float).reshape(na, 3, 3)
         at = [a.position for a in self.atoms]
         pos = np.array(at, dtype=float).reshape(na, 3)
@@ -212,19 +211,36 @@ class Layout:
         self._frames, self._positions, self._soft = frames, pos, soft
         off = self.offsets
         # grasp map: [R; [p - o]x R] per atom, [0; n] for torsion
-        G = np.zeros((6, self.nx))
-        cols = off[:, None] + np.arange(3)[None, :]  # (na, 3)
-        G[:3, cols] = frames.transpose(1, 0, 2)
         rG = _cross_frames(pos - self.reference_point, frames)  # (na, 3, 3)
-        G[3:, cols] = rG.transpose(1, 0, 2)
-        if soft.any():
-            G[3:, off[soft] + 3] = frames[soft, :, 2].T
+        points = na == n and self.nx == 3 * na  # (one point atom per contact: x = (f_1, ...))
+        if points:  # every column is an atom's: the blocks side by side
+            G = np.empty((6, self.nx))
+            G[:3] = frames.transpose(1, 0, 2).reshape(3, self.nx)
+            G[3:] = rG.transpose(1, 0, 2).reshape(3, self.nx)
+            cols = np.arange(self.nx).reshape(na, 3)
+        else:
+            G = np.zeros((6, self.nx))
+            cols = off[:, None] + np.arange(3)[None, :]  # (na, 3)
+            G[:3, cols] = frames.transpose(1, 0, 2)
+            G[3:, cols] = rG.transpose(1, 0, 2)
+            if soft.any():
+                G[3:, off[soft] + 3] = frames[soft, :, 2].T
         self.G = G
         # sparse aggregate maps (row 3 i + j: component j of contact i)
-        rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones((1, 1, 3), int)
         ccols = np.broadcast_to(cols[:, None, :], (na, 3, 3))
-        self._centres, self._rows, self._ccols = centres, rows, ccols
-        self.force_matrix = self._aggregate_csr(frames.ravel())
+        self._centres, self._ccols = centres, ccols
+        self._rows: np.ndarray | None = None  # (their rows: made on first use)
+        if points:  # three entries per row, in row and column order: the CSR arrays directly
+            self.force_matrix = sp.csr_matrix(
+                (
+                    np.ascontiguousarray(frames.ravel(), dtype=float),
+                    ccols.ravel().astype(np.int32),
+                    np.arange(0, 9 * na + 1, 3, dtype=np.int32),
+                ),
+                shape=(3 * n, self.nx),
+            )
+        else:
+            self.force_matrix = self._aggregate_csr(frames.ravel())
         self._dense: dict[str, np.ndarray] = {}
 
     def _aggregate_csr(self, values: np.ndarray, extra: tuple | None = None) -> sp.csr_matrix:
@@ -234,6 +250,11 @@ class Layout:
         those of contact ``i``'s atoms, in atom order, which is column order.  ``extra``:
         further triplets ``(rows, cols, values)`` (a soft finger's torsion column).
         """
+        if self._rows is None:
+            ac = np.asarray(self.atom_contact, dtype=int)
+            self._rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones(
+                (1, 1, 3), int
+            )
         r, c = self._rows.ravel(), self._ccols.ravel()
         if extra is not None:
             r, c = np.concatenate([r, extra[0]]), np.concatenate([c, extra[1]])

@@ -455,3 +455,51 @@ def test_start_duals_equal_the_general_route():
             else:
                 assert raw.status == "optimal" and want is not None
                 np.testing.assert_array_equal(lean[0], want)
+
+
+def _old_maps(lay: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """``G``, the force and the moment map as per-atom constructions make them."""
+    from forcedist.layout import _cross_frames
+
+    na = len(lay.atoms)
+    frames, pos, off, soft = lay._frames, lay._positions, lay.offsets, lay._soft
+    G = np.zeros((6, lay.nx))
+    cols = off[:, None] + np.arange(3)[None, :]
+    G[:3, cols] = frames.transpose(1, 0, 2)
+    G[3:, cols] = _cross_frames(pos - lay.reference_point, frames).transpose(1, 0, 2)
+    if soft.any():
+        G[3:, off[soft] + 3] = frames[soft, :, 2].T
+    F = np.zeros((3 * lay.n, lay.nx))
+    M = np.zeros((3 * lay.n, lay.nx))
+    for k in range(na):
+        i = lay.atom_contact[k]
+        F[3 * i : 3 * i + 3, off[k] : off[k] + 3] += frames[k]
+        r = pos[k] - lay.contacts[i].position
+        M[3 * i : 3 * i + 3, off[k] : off[k] + 3] += np.cross(r, frames[k].T).T
+        if soft[k]:
+            M[3 * i : 3 * i + 3, off[k] + 3] += frames[k][:, 2]
+    return G, F, M
+
+
+def test_layout_maps_equal_the_per_atom_construction():
+    """``G``, the force and moment maps of point layouts (built block by block) and of
+    soft-finger and surface layouts (the general route) equal the per-atom construction.
+    """
+    problems = [_ring(7, 0.6, 1), fd.load_problem(QUAD)]
+    problems += [
+        q
+        for path in sorted(PROBLEMS.glob("*.toml"))
+        if isinstance(q := fd.load_problem(path), fd.DistributionProblem)
+    ]
+    kinds = set()
+    for p in problems:
+        lay = Layout(p)
+        kinds.add(len(lay.atoms) == lay.n and lay.nx == 3 * lay.n)
+        G, F, M = _old_maps(lay)
+        np.testing.assert_array_equal(lay.G, G)
+        np.testing.assert_array_equal(lay.force_matrix.toarray(), F)
+        assert lay.force_matrix.has_sorted_indices
+        # (its rows made on first use; np.cross rounds as the formula does, to an ulp)
+        got = lay.moment_matrix.toarray()
+        np.testing.assert_allclose(got, M, rtol=0, atol=1e-15 * max(1.0, np.abs(M).max()))
+    assert kinds == {True, False}
