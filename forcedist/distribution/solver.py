@@ -234,9 +234,8 @@ def _arrays(items: tuple) -> tuple:
     if all(type(item) is kind for item in items):  # (one class: one getter for all)
         get = _fields_of(kind)
         nd = np.ndarray
-        return tuple(
-            [value.tobytes() for item in items for value in get(item) if isinstance(value, nd)]
-        )
+        values = [value for fields in map(get, items) for value in fields if isinstance(value, nd)]
+        return tuple(map(nd.tobytes, values))
     out: list[bytes] = []
     keep = out.append
     for item in items:
