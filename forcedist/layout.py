@@ -20,7 +20,7 @@ import scipy.sparse as sp
 
 from . import _validate as v
 from .cones import ConeSpec, cone_rows
-from .conic import ProgramBuilder
+from .conic import ProgramBuilder, _cone
 from .contacts import Atom, Contact, new_atom
 from .errors import InputError
 
@@ -483,6 +483,67 @@ class Layout:
         self.add_cones(builder, mu, cone)
         self.add_bounds(builder)
         self.add_linear_constraints(builder)
+
+    def point_admissible(self) -> tuple[sp.csc_matrix, np.ndarray, list, dict[str, slice]] | None:
+        """:meth:`add_admissible`'s ``(A, b, cones, rows)``, written column by column.
+
+        What :meth:`ProgramBuilder.build` assembles from them, or ``None`` where this does
+        not apply.  It applies to point atoms (three coordinates each) whose cones are one
+        second-order cone of three rows with one entry per coordinate (exact cones,
+        ``0 < mu < inf``), with no ``fn`` bound and no linear limit.  Column ``j`` then holds
+        ``G``'s non-zero entries (rows 0 to 5) and its atom's one cone entry: the triplets'
+        sorted CSC, entry for entry (tested against the builder).
+        """
+        na = len(self.atoms)
+        if (
+            not na
+            or self.nx != 3 * na
+            or self.cone.type != "exact"
+            or self.problem.constraints
+            or bool(self._soft.any())
+        ):
+            return None
+        lo, hi = self.normal_bounds
+        if (lo > 0.0).any() or np.isfinite(hi).any():
+            return None
+        mus = self.atom_mu.tolist()
+        spec = self.cone
+        cone_row = np.empty(self.nx, dtype=np.int64)
+        cone_val = np.empty(self.nx)
+        first = mus[0]
+        groups = {first: None} if mus.count(first) == na else {m: None for m in mus}
+        base = 6 + 3 * np.arange(na)
+        for mu in groups:
+            pattern = _cone_triplets(float(mu), None, spec)
+            if len(pattern) != 1 or pattern[0][0] != "soc" or pattern[0][2] != 3:
+                return None
+            rr, cc, vv = pattern[0][1]
+            if sorted(cc.tolist()) != [0, 1, 2] or not (vv != 0.0).all():
+                return None
+            idx = np.arange(na) if len(groups) == 1 else np.flatnonzero(self.atom_mu == mu)
+            for r, c, value in zip(rr.tolist(), cc.tolist(), (-vv).tolist(), strict=True):
+                cone_row[3 * idx + c] = base[idx] + r
+                cone_val[3 * idx + c] = value  # (add_in_cone_triplets' -D entry)
+        G = self.G
+        keep = np.empty((self.nx, 7), dtype=bool)
+        keep[:, :6] = G.T != 0.0
+        keep[:, 6] = True
+        rows = np.empty((self.nx, 7), dtype=np.int64)
+        rows[:, :6] = np.arange(6)
+        rows[:, 6] = cone_row
+        vals = np.empty((self.nx, 7))
+        vals[:, :6] = G.T
+        vals[:, 6] = cone_val
+        m = 6 + 3 * na
+        big = max(m, self.nx, int(keep.sum())) >= np.iinfo(np.int32).max
+        itype = np.int64 if big else np.int32
+        indptr = np.zeros(self.nx + 1, dtype=itype)
+        np.cumsum(keep.sum(axis=1), out=indptr[1:])
+        data: Any = (vals[keep], rows[keep].astype(itype), indptr)
+        A = sp.csc_matrix(data, shape=(m, self.nx))
+        b = np.concatenate([-self.w, np.zeros(3 * na)])
+        soc = _cone("soc", 3, 0.0)
+        return A, b, [_cone("zero", 6, 0.0)] + [soc] * na, {"equilibrium": slice(0, 6)}
 
     def has_upper_bounds(self) -> bool:
         """True when some contact has a finite ``fn_max``."""

@@ -503,3 +503,57 @@ def test_layout_maps_equal_the_per_atom_construction():
         got = lay.moment_matrix.toarray()
         np.testing.assert_allclose(got, M, rtol=0, atol=1e-15 * max(1.0, np.abs(M).max()))
     assert kinds == {True, False}
+
+
+def _generic_min_norm(lay: Layout):
+    """``MinNorm``'s program through the ``ProgramBuilder`` (the general route)."""
+    from forcedist.conic import ProgramBuilder, diagonal_csc
+
+    b = ProgramBuilder(lay.nx)
+    lay.add_admissible(b)
+    return b.build(diagonal_csc(2.0 * lay.weight_diagonal()), np.zeros(lay.nx))
+
+
+def test_point_programs_equal_the_builders():
+    """The min_norm program of point atoms written column by column is the builder's,
+    entry for entry (indices, pointers, values, their types), with the same ``b``, cones
+    and row names; layouts it does not cover (pyramids, bounds, soft fingers, mu 0 or inf,
+    linear limits) take the builder.
+    """
+    from forcedist.distribution.objectives import get_objective
+
+    problems = [_ring(n, mu, s) for n, mu, s in ((3, 0.6, 1), (50, 1e-3, 2), (7, 50.0, 3))]
+    mixed = _ring(5, 0.6, 4)
+    mixed = mixed.replace(
+        contacts=tuple(
+            dataclasses.replace(c, mu=[0.3, 0.9][k % 2]) for k, c in enumerate(mixed.contacts)
+        )
+    )
+    problems.append(mixed)
+    problems += [
+        q
+        for path in sorted(PROBLEMS.glob("*.toml"))
+        if isinstance(q := fd.load_problem(path), fd.DistributionProblem)
+    ]
+    problems += [p.with_cone("pyramid") for p in problems[:2]]
+    zero_mu = _ring(4, 0.6, 5)
+    first = dataclasses.replace(zero_mu.contacts[0], mu=0.0)
+    zero_mu = zero_mu.replace(contacts=(first, *zero_mu.contacts[1:]))
+    problems.append(zero_mu)
+    covered = 0
+    for p in problems:
+        lay = Layout(p)
+        got = get_objective("min_norm").build(lay, {})
+        want = _generic_min_norm(lay)
+        covered += lay.point_admissible() is not None
+        for name in ("A", "P"):
+            g, w = getattr(got, name), getattr(want, name)
+            assert type(g) is type(w) and g.shape == w.shape
+            for part in ("indices", "indptr", "data"):
+                assert getattr(g, part).dtype == getattr(w, part).dtype
+                np.testing.assert_array_equal(getattr(g, part), getattr(w, part))
+        np.testing.assert_array_equal(got.b, want.b)
+        np.testing.assert_array_equal(got.q, want.q)
+        assert got.cones == want.cones and got.rows == want.rows
+        assert got.tolerance == want.tolerance and got.scale == want.scale
+    assert 4 <= covered < len(problems)

@@ -69,9 +69,14 @@ class MinNorm(Objective):
 
     def build(self, layout: Layout, options: Mapping[str, Any]) -> ConicProgram:
         """The admissible set with the objective ``Σ weight_i ||f_i||²`` [N²]."""
-        b = ProgramBuilder(layout.nx)
-        layout.add_admissible(b)
-        return b.build(diagonal_csc(2.0 * layout.weight_diagonal()), np.zeros(layout.nx))
+        P = diagonal_csc(2.0 * layout.weight_diagonal())
+        rows = layout.point_admissible()  # (point atoms: the builder's program, written direct)
+        if rows is not None:
+            A, b, cones, named = rows
+            return ConicProgram(P, np.zeros(layout.nx), A, b, cones, None, rows=named)
+        builder = ProgramBuilder(layout.nx)
+        layout.add_admissible(builder)
+        return builder.build(P, np.zeros(layout.nx))
 
 
 @dataclass(frozen=True)
