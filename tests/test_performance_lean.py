@@ -557,3 +557,27 @@ def test_point_programs_equal_the_builders():
         assert got.cones == want.cones and got.rows == want.rows
         assert got.tolerance == want.tolerance and got.scale == want.scale
     assert 4 <= covered < len(problems)
+
+
+def test_clarabel_cones_repeat_shared_cone_objects():
+    """A program's shared soc cone gives one Clarabel cone object, repeated; Clarabel's
+    answer is the one of a list of distinct objects, bit for bit.
+    """
+    import clarabel
+
+    from forcedist.backends.clarabel_backend import _cones, _settings
+    from forcedist.distribution.objectives import get_objective
+
+    prog = get_objective("min_norm").build(Layout(_ring(20, 0.6, 3)), {})
+    shared = _cones(prog)
+    fresh = [
+        clarabel.ZeroConeT(c.dim) if c.kind == "zero" else clarabel.SecondOrderConeT(c.dim)
+        for c in prog.cones
+    ]
+    assert len(shared) == len(prog.cones) and shared[1] is shared[-1]
+    s = _settings(False)
+    x = [
+        np.array(clarabel.DefaultSolver(prog.P, prog.q, prog.A, prog.b, k, s).solve().x)
+        for k in (shared, fresh)
+    ]
+    np.testing.assert_array_equal(x[0], x[1])

@@ -36,8 +36,13 @@ or time limits, numerical errors) are ``solver_error``."""
 
 
 def _cones(program: ConicProgram) -> list:
-    out = []
+    out: list = []
+    last: Any = None
     for c in program.cones:
+        if c is last:  # (a cone object repeated, as a program's shared soc cones: its twin)
+            out.append(out[-1])
+            continue
+        last = c
         if c.kind == "zero":
             out.append(clarabel.ZeroConeT(c.dim))
         elif c.kind == "nonneg":
