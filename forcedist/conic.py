@@ -263,8 +263,10 @@ def _upper_csc(P: Any, n: int) -> bool:
     """Whether ``P`` is an (n, n) CSC matrix of sorted, upper-triangular, non-zero entries."""
     if not (isinstance(P, sp.csc_matrix) and P.shape == (n, n) and P.has_sorted_indices):
         return False
-    cols = np.repeat(np.arange(n), np.diff(P.indptr))
-    return bool((P.indices <= cols).all() and (P.data != 0.0).all())
+    # sorted rows: a column's entries lie on or above the diagonal when its last one does
+    ends = P.indptr[1:]
+    full = np.flatnonzero(ends > P.indptr[:-1])
+    return bool((P.indices[ends[full] - 1] <= full).all() and (P.data != 0.0).all())
 
 
 def diagonal_csc(d: np.ndarray) -> sp.csc_matrix:
@@ -414,8 +416,12 @@ class ProgramBuilder:
     def _cones(self) -> list[Cone]:
         cones: list[Cone] = []
         for _, blk in self._order():
+            if blk.kind not in ("zero", "nonneg"):  # one shared Cone per distinct dimension
+                shared = {dim: _cone(blk.kind, dim, blk.alpha) for dim in set(blk.dims)}
+                cones += [shared[dim] for dim in blk.dims]
+                continue
             for dim in blk.dims:
-                if cones and blk.kind in ("zero", "nonneg") and cones[-1].kind == blk.kind:
+                if cones and cones[-1].kind == blk.kind:
                     cones[-1] = Cone(blk.kind, cones[-1].dim + dim)
                 else:
                     cones.append(_cone(blk.kind, dim, blk.alpha))

@@ -119,18 +119,37 @@ class DualNewton:
         self.lam_unit = 2.0 / small**2
         # H (36, B) = Q (36, 6 m) @ [J00; J11; J22; J01; J02; J12] (6 m, B):
         # Q's block (a, b) is g_ka g_kbᵀ / (2 c_k), symmetric pairs counted twice
-        S = G.reshape(6, m, 3)  # S[:, k, a] = g_ka
-        Sa = [np.ascontiguousarray(S[:, :, a]) for a in range(3)]
-        c2 = 2.0 * self.c
-        self.Q = np.empty((36, 6 * m))
-        for p, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))):
-            q = np.multiply(Sa[a][:, None, :], Sa[b][None, :, :])  # (i, j, k) = g_ka,i g_kb,j
-            q /= c2
-            if a != b:
-                q = q + q.transpose(1, 0, 2)
-            self.Q[:, p * m : (p + 1) * m] = q.reshape(36, m)
+        # (Q, made on first use: a single load's polish forms H from G directly)
         # the size of H with every atom inside its cone: tr(Σ G_k G_kᵀ / (2 c_k)) / 6
         self.h_scale = float(np.sum(G * G / (2.0 * np.repeat(self.c, 3)))) / 6.0
+
+    @property
+    def Q(self) -> np.ndarray:  # noqa: N802 (the method's own symbol)
+        """The Hessian's products ``Q`` (36, 6 m) of :meth:`_hessian` (made on first use)."""
+        Q = self.__dict__.get("_Q")
+        if Q is None:
+            Q = self.__dict__["_Q"] = _hessian_products(self.G, self.c)
+        return Q
+
+    def _hessian_column(self, J: np.ndarray) -> np.ndarray:
+        """``H = Σ G_k J_k G_kᵀ / (2 c_k)`` (6, 6) of one load's ``J`` (6 m, 1), from ``G``.
+
+        :meth:`_hessian`'s matrix to rounding, without its products ``Q`` (which cost more
+        to make than a few such products): ``Y = [G_k / (2 c_k)] J_k`` atom by atom, then
+        ``H = Y Gᵀ``.
+        """
+        m = self.m
+        Gh = self.__dict__.get("_Gh")
+        if Gh is None:  # G_k / (2 c_k), (6, m, 3)
+            Gh = self.__dict__["_Gh"] = self.G.reshape(6, m, 3) / (2.0 * self.c)[None, :, None]
+        j = J.reshape(6, m)
+        Jk = np.empty((m, 3, 3))
+        Jk[:, 0, 0], Jk[:, 1, 1], Jk[:, 2, 2] = j[0], j[1], j[2]
+        Jk[:, 0, 1] = Jk[:, 1, 0] = j[3]
+        Jk[:, 0, 2] = Jk[:, 2, 0] = j[4]
+        Jk[:, 1, 2] = Jk[:, 2, 1] = j[5]
+        Y = np.einsum("ika,kab->ikb", Gh, Jk).reshape(6, 3 * m)
+        return Y @ self.G.T
 
     def with_mu(self, mu: np.ndarray) -> DualNewton:
         """The same method with other friction coefficients per atom (finite, ``> 0``).
@@ -160,14 +179,15 @@ class DualNewton:
             or not atoms
             or layout.nx != 3 * len(atoms)
             or layout.nx > 3000
-            or any(a.torsion is not None for a in atoms)
+            or bool(layout._soft.any())
             or layout.problem.constraints
         ):
             return None
-        mu = np.array([a.mu for a in atoms], dtype=float)
+        mu = np.array(layout.atom_mu)
         if not np.all(np.isfinite(mu) & (mu > 0.0)):
             return None
-        if any(ct.fn_min > 0.0 or ct.fn_max != math.inf for ct in layout.contacts):
+        lo, hi = layout.normal_bounds
+        if (lo > 0.0).any() or (hi != math.inf).any():
             return None  # (fn_max is a float, never nan: finite unless +inf)
         wd = layout.weight_diagonal()
         c = wd[0::3]
@@ -190,14 +210,101 @@ class DualNewton:
         run :meth:`solve` on one column.
         """
         if self.m > ONE_ATOMS:
-            r = self.solve(np.asarray(w, dtype=float)[:, None], np.asarray(lam0)[:, None])
-            if not r.certified[0]:
+            W = np.asarray(w, dtype=float)[:, None]
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                found = self._column(W, np.array(lam0, dtype=float).reshape(6, 1))
+            if found is None:
                 return None
-            x = np.ascontiguousarray(r.X[:, 0])
-            return OneResult(
-                x, r.lam[:, 0].copy(), self.G @ x + w, int(r.iterations[0]), float(r.gap[0])
-            )
+            x, lam, iterations, gap = found
+            return OneResult(x, lam, self.G @ x + w, iterations, gap)
         return solve_one(self, w, lam0)
+
+    def _column(
+        self, W: np.ndarray, lam: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int, float] | None:
+        """:meth:`_iterate` of one load ``W`` (6, 1) from ``lam`` (6, 1), or ``None``.
+
+        The same iteration, tests and certificate on the same ``(., 1)`` arrays, without the
+        batch's bookkeeping (active sets, masks, per-problem weights); its Hessian is
+        :meth:`_hessian_column` (equal to :meth:`_hessian`'s to rounding).  Returns the
+        certified ``x`` (atom-major), ``λ`` (6,), the iterations and the relative
+        complementarity.
+        """
+        wn = math.sqrt(float(np.einsum("ib,ib->b", W, W)[0]))
+        lam_top = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0])) + self.lam_unit * wn
+        lam_top += 1e-300
+        # (J, φ and the slope made only where a step or the line search reads them)
+        X, g, _, parts = self._project(lam, W, False)
+        phi0: float | None = None
+        reg = 0.0
+        iters = 0
+        done = False
+        eye = _EYE6
+        gesv = _dgesv()
+        while True:
+            res = math.sqrt(float(np.einsum("ib,ib->b", g, g)[0]))
+            scale = wn + self.norm_G * math.sqrt(float(np.einsum("ib,ib->b", X, X)[0]))
+            if res <= RESIDUAL_RTOL * scale:
+                done = True
+                break
+            size = math.sqrt(float(np.einsum("ib,ib->b", lam, lam)[0]))
+            if not (iters < MAX_ITER and size <= DIVERGED * lam_top):
+                return None
+            iters += 1
+            H = self._hessian_column(self._jacobian(*parts))
+            tr = float(np.trace(H))
+            rel = min(1.0, res / (scale if scale > 0.0 else 1.0))
+            H += (1e-13 * tr + reg * self.h_scale * rel + 1e-300) * eye
+            _, _, step, info = gesv(H, g)
+            if info > 0:  # (np.linalg.solve: a singular H; least squares instead)
+                step = np.linalg.lstsq(H, g[:, 0], rcond=None)[0][:, None]
+            slope: float | None = None
+            t = 1.0
+            accepted = False
+            for _ls in range(30):
+                trial = lam + t * step
+                Xt, gt, _, pa = self._project(trial, W, False)
+                rt = math.sqrt(float(np.einsum("ib,ib->b", gt, gt)[0]))
+                ok = rt <= (1.0 - ARMIJO * t) * res
+                p1: float | None = None
+                if not ok:  # Armijo on φ (as _iterate's test, the other half)
+                    if phi0 is None:
+                        phi0 = float(self._phi(lam, W, X)[0])
+                    if slope is None:
+                        slope = float(np.einsum("ib,ib->b", g, step)[0])
+                    p1 = float(self._phi(trial, W, Xt)[0])
+                    ok = p1 >= phi0 + ARMIJO * t * slope - 1e-14 * (abs(phi0) + 1.0)
+                if ok:
+                    lam, X, g, phi0, parts = trial, Xt, gt, p1, pa
+                    accepted = True
+                    break
+                t *= 0.5
+            if accepted:
+                reg *= 0.1
+            else:  # a step no halving made acceptable: retry with a (larger) LM term
+                reg = max(10.0 * reg, LM)
+                if reg > LM_MAX:
+                    return None
+        if not done:
+            return None
+        m = self.m
+        Z = 2.0 * self.cw * X + self.Gc.T @ lam  # z_k = 2 c_k x_k + G_kᵀλ, (3m, 1)
+        Z3, X3 = Z.reshape(3, m, 1), X.reshape(3, m, 1)
+        zsize = np.sqrt((Z3 * Z3).sum(axis=0)) + 2.0 * self.c[:, None] * np.sqrt(
+            (X3 * X3).sum(axis=0)
+        )
+        if not np.all(self.mu * np.hypot(Z3[0], Z3[1]) <= Z3[2] + DUAL_RTOL * (zsize + 1e-300)):
+            return None
+        p = float(np.einsum("ib,ib->b", X * self.cw, X)[0])
+        if not p > 0.0:
+            return None
+        gap = float(np.einsum("ib,ib->b", X, Z)[0]) / p
+        if not abs(gap) <= GAP_RTOL:
+            return None
+        if not (np.isfinite(X).all() and np.isfinite(lam).all()):
+            return None
+        # atom-major: x[3 k + j] = X[j m + k] (the inverse of the component-major order)
+        return X[:, 0].reshape(3, m).T.ravel(), lam[:, 0].copy(), iters, gap
 
     def _at(
         self, lam: np.ndarray, W: np.ndarray, jacobian: bool
@@ -210,6 +317,20 @@ class DualNewton:
         Jacobian entries ``J00, J11, J22, J01, J02, J12`` of every atom: the identity
         inside, 0 in the polar cone, ``a aᵀ / (1 + mu²) + (β mu / s) (I - u uᵀ)`` on the
         tangential block at the boundary (``a = (mu u, 1)``).
+        """
+        X, g, _, parts = self._project(lam, W, False)
+        return X, g, self._phi(lam, W, X), (self._jacobian(*parts) if jacobian else None)
+
+    def _phi(self, lam: np.ndarray, W: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """``φ(λ)`` (B,) from ``x(λ)``: the expression of :meth:`_project`, bit for bit."""
+        return np.einsum("ib,ib->b", lam, W) - np.einsum("ib,ib->b", X * self.cw, X)
+
+    def _project(
+        self, lam: np.ndarray, W: np.ndarray, with_phi: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, tuple[np.ndarray, ...]]:
+        """:meth:`_at` without ``J``: ``x(λ)``, ``∇φ``, ``φ`` and what :meth:`_jacobian` reads.
+
+        ``φ`` is ``None`` unless ``with_phi``.
         """
         m, mu = self.m, self.mu
         V = (self.Gv @ lam).reshape(3, m, -1)
@@ -228,22 +349,33 @@ class DualNewton:
         X[2] = np.where(inside, n, beta)
         X = X.reshape(3 * m, -1)
         g = W + self.Gc @ X
-        phi = np.einsum("ib,ib->b", lam, W) - np.einsum("ib,ib->b", X * self.cw, X)
-        if not jacobian:
-            return X, g, phi, None
+        phi = self._phi(lam, W, X) if with_phi else None
+        return X, g, phi, (inside, edge, safe, bm, u1, u2)
+
+    def _jacobian(
+        self,
+        inside: np.ndarray,
+        edge: np.ndarray,
+        safe: np.ndarray,
+        bm: np.ndarray,
+        u1: np.ndarray,
+        u2: np.ndarray,
+    ) -> np.ndarray:
+        """The ``J`` (6 m, B) of :meth:`_at` from its projection's intermediate arrays."""
+        m, mu = self.m, self.mu
         ins = inside.astype(float)
         k1 = self.k1 * edge
         k2 = np.where(edge, bm / safe, 0.0)
         m2 = mu * mu
         a1, a2 = mu * u1, mu * u2
-        J = np.empty((6, m, V.shape[2]))
+        J = np.empty((6, m, inside.shape[1]))
         J[0] = ins + k1 * a1 * a1 + k2 * (1.0 - u1 * u1)
         J[1] = ins + k1 * a2 * a2 + k2 * (1.0 - u2 * u2)
         J[2] = ins + k1
         J[3] = (k1 * m2 - k2) * u1 * u2
         J[4] = k1 * a1
         J[5] = k1 * a2
-        return X, g, phi, J.reshape(6 * m, -1)
+        return J.reshape(6 * m, -1)
 
     def _hessian(self, J: np.ndarray) -> np.ndarray:
         """``H = Σ G_k J_k G_kᵀ / (2 c_k)`` (B, 6, 6): minus the generalised Hessian of ``φ``."""
@@ -386,6 +518,30 @@ class DualNewton:
         return NewtonResult(X[inv], lam, certified, iters, gap)
 
 
+_EYE6 = np.eye(6)
+_EYE6.flags.writeable = False
+
+_PAIR_A = np.array([0, 1, 2, 0, 0, 1])
+_PAIR_B = np.array([0, 1, 2, 1, 2, 2])
+"""The pairs ``(a, b)`` of the Hessian's blocks ``J00, J11, J22, J01, J02, J12``."""
+
+
+def _hessian_products(G: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``Q`` (36, 6 m) of :meth:`DualNewton._hessian`.
+
+    Block ``(a, b)`` of atom ``k`` (column ``p m + k``, row ``6 i + j``) holds
+    ``(g_ka,i g_kb,j) / (2 c_k)``, an off-diagonal block that plus its transpose.  All six
+    blocks in one broadcast product, laid out as ``Q`` already (the entries of a loop over
+    the blocks, operation for operation).
+    """
+    m = len(c)
+    A = G.reshape(6, m, 3).transpose(0, 2, 1)  # A[i, a, k] = g_ka,i
+    Q = np.multiply(A[:, None, _PAIR_A, :], A[None, :, _PAIR_B, :])  # (i, j, p, k)
+    Q /= 2.0 * c
+    Q[:, :, 3:] = Q[:, :, 3:] + Q.transpose(1, 0, 2, 3)[:, :, 3:]
+    return Q.reshape(36, 6 * m)
+
+
 ONE_RESIDUAL_RTOL = 1e-11
 """:meth:`DualNewton.solve_one` stops when ``||G x + w|| <= ONE_RESIDUAL_RTOL (||w|| + ||G||
 ||x||)``: the closed form's balance test (``fastpath.RESIDUAL_RTOL``), so that ``x`` is
@@ -507,6 +663,19 @@ def _dposv() -> Any:
     from scipy.linalg import lapack
 
     return lapack.dposv
+
+
+def _dgesv() -> Any:
+    """LAPACK ``dgesv`` (the LU solve of ``np.linalg.solve``), imported on first use."""
+    gesv = _DGESV[0]
+    if gesv is None:
+        from scipy.linalg import lapack
+
+        gesv = _DGESV[0] = lapack.dgesv
+    return gesv
+
+
+_DGESV: list[Any] = [None]
 
 
 def solve_one(dn: DualNewton, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -19,8 +20,8 @@ import scipy.sparse as sp
 
 from . import _validate as v
 from .cones import ConeSpec, cone_rows
-from .conic import ProgramBuilder
-from .contacts import Atom, Contact
+from .conic import ProgramBuilder, _cone
+from .contacts import Atom, Contact, new_atom
 from .errors import InputError
 
 
@@ -176,43 +177,70 @@ class Layout:
     def __init__(self, problem: ContactProblem, wrench: np.ndarray | None = None) -> None:
         self.problem = problem
         self.contacts = problem.contacts
-        per = [c.atoms() for c in self.contacts]
-        self.atoms: list[Atom] = [a for own in per for a in own]
+        plain = Contact.atoms  # (a point contact's one atom, made here without the call)
+        if all(type(c).atoms is plain for c in self.contacts):
+            self.atoms: list[Atom] = [new_atom(c.position, c.frame, c.mu) for c in self.contacts]
+            self.atom_contact: list[int] = list(range(len(self.atoms)))
+        else:
+            per = [c.atoms() for c in self.contacts]
+            self.atoms = [a for own in per for a in own]
+            counts = [len(own) for own in per]
+            self.atom_contact = (
+                list(range(len(per)))
+                if counts.count(1) == len(counts)  # (one atom per contact)
+                else np.repeat(np.arange(len(per)), counts).tolist()
+            )
         na = len(self.atoms)
-        counts = [len(own) for own in per]
-        self.atom_contact: list[int] = (
-            list(range(len(per)))
-            if counts.count(1) == len(counts)  # (one atom per contact)
-            else np.repeat(np.arange(len(per)), counts).tolist()
-        )
-        sizes = np.array([a.size for a in self.atoms], dtype=int)
+        soft_list = [a.torsion is not None for a in self.atoms]
+        soft = np.array(soft_list, dtype=bool)
+        sizes = soft.astype(int) + 3  # (Atom.size: 3, or 4 with a torsion)
         self.offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.nx = int(sizes.sum())
         self.reference_point = problem.reference_point
         self.w = problem.wrench if wrench is None else np.asarray(wrench, dtype=float)
         self.cone = problem.cone
         n = len(self.contacts)
-        ac = np.asarray(self.atom_contact, dtype=int)
         frames = np.array([a.frame for a in self.atoms], dtype=float).reshape(na, 3, 3)
-        pos = np.array([a.position for a in self.atoms], dtype=float).reshape(na, 3)
-        centres = np.array([c.position for c in self.contacts], dtype=float).reshape(n, 3)
-        soft = np.array([a.torsion is not None for a in self.atoms], dtype=bool)
+        at = [a.position for a in self.atoms]
+        pos = np.array(at, dtype=float).reshape(na, 3)
+        own = [c.position for c in self.contacts]
+        if na == n and all(map(operator.is_, at, own)):
+            centres = pos  # (one atom per contact, at its contact's own position array)
+        else:
+            centres = np.array(own, dtype=float).reshape(n, 3)
         self._frames, self._positions, self._soft = frames, pos, soft
         off = self.offsets
         # grasp map: [R; [p - o]x R] per atom, [0; n] for torsion
-        G = np.zeros((6, self.nx))
-        cols = off[:, None] + np.arange(3)[None, :]  # (na, 3)
-        G[:3, cols] = frames.transpose(1, 0, 2)
         rG = _cross_frames(pos - self.reference_point, frames)  # (na, 3, 3)
-        G[3:, cols] = rG.transpose(1, 0, 2)
-        if soft.any():
-            G[3:, off[soft] + 3] = frames[soft, :, 2].T
+        points = na == n and self.nx == 3 * na  # (one point atom per contact: x = (f_1, ...))
+        if points:  # every column is an atom's: the blocks side by side
+            G = np.empty((6, self.nx))
+            G[:3] = frames.transpose(1, 0, 2).reshape(3, self.nx)
+            G[3:] = rG.transpose(1, 0, 2).reshape(3, self.nx)
+            cols = np.arange(self.nx).reshape(na, 3)
+        else:
+            G = np.zeros((6, self.nx))
+            cols = off[:, None] + np.arange(3)[None, :]  # (na, 3)
+            G[:3, cols] = frames.transpose(1, 0, 2)
+            G[3:, cols] = rG.transpose(1, 0, 2)
+            if soft.any():
+                G[3:, off[soft] + 3] = frames[soft, :, 2].T
         self.G = G
         # sparse aggregate maps (row 3 i + j: component j of contact i)
-        rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones((1, 1, 3), int)
         ccols = np.broadcast_to(cols[:, None, :], (na, 3, 3))
-        self._centres, self._rows, self._ccols = centres, rows, ccols
-        self.force_matrix = self._aggregate_csr(frames.ravel())
+        self._centres, self._ccols = centres, ccols
+        self._rows: np.ndarray | None = None  # (their rows: made on first use)
+        if points:  # three entries per row, in row and column order: the CSR arrays directly
+            self.force_matrix = sp.csr_matrix(
+                (
+                    np.ascontiguousarray(frames.ravel(), dtype=float),
+                    ccols.ravel().astype(np.int32),
+                    np.arange(0, 9 * na + 1, 3, dtype=np.int32),
+                ),
+                shape=(3 * n, self.nx),
+            )
+        else:
+            self.force_matrix = self._aggregate_csr(frames.ravel())
         self._dense: dict[str, np.ndarray] = {}
 
     def _aggregate_csr(self, values: np.ndarray, extra: tuple | None = None) -> sp.csr_matrix:
@@ -222,6 +250,11 @@ class Layout:
         those of contact ``i``'s atoms, in atom order, which is column order.  ``extra``:
         further triplets ``(rows, cols, values)`` (a soft finger's torsion column).
         """
+        if self._rows is None:
+            ac = np.asarray(self.atom_contact, dtype=int)
+            self._rows = (3 * ac[:, None, None] + np.arange(3)[None, :, None]) * np.ones(
+                (1, 1, 3), int
+            )
         r, c = self._rows.ravel(), self._ccols.ravel()
         if extra is not None:
             r, c = np.concatenate([r, extra[0]]), np.concatenate([c, extra[1]])
@@ -252,6 +285,22 @@ class Layout:
                 frames[k, :, 2].ravel(),
             )
         return self._aggregate_csr(rM.ravel(), extra)
+
+    @functools.cached_property
+    def atom_mu(self) -> np.ndarray:
+        """Each atom's own friction coefficient, shape ``(na,)`` (read only; made once)."""
+        mu = np.array([a.mu for a in self.atoms], dtype=float)
+        mu.flags.writeable = False
+        return mu
+
+    @functools.cached_property
+    def normal_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each contact's ``(fn_min, fn_max)`` [N], shapes ``(n,)`` (read only; made once)."""
+        lo = np.array([c.fn_min for c in self.contacts], dtype=float)
+        hi = np.array([c.fn_max for c in self.contacts], dtype=float)
+        lo.flags.writeable = False
+        hi.flags.writeable = False
+        return lo, hi
 
     @functools.cached_property
     def normal_matrix(self) -> sp.csr_matrix:
@@ -341,7 +390,7 @@ class Layout:
         spec = cone or self.cone
         na = len(self.atoms)
         if mu is None:
-            mus = [a.mu for a in self.atoms]
+            mus = self.atom_mu.tolist()
         else:
             mu_c = np.asarray(mu, dtype=float)
             mus = mu_c[np.asarray(self.atom_contact, dtype=int)].tolist() if na else []
@@ -394,8 +443,7 @@ class Layout:
         Per contact in order: its lower row (``fn_min > 0``), then its upper row (finite
         ``fn_max``).
         """
-        lo = np.array([c.fn_min for c in self.contacts], dtype=float)
-        hi = np.array([c.fn_max for c in self.contacts], dtype=float)
+        lo, hi = self.normal_bounds
         has_lo, has_hi = lo > 0.0, np.isfinite(hi)
         if not (has_lo.any() or has_hi.any()):
             return
@@ -436,6 +484,67 @@ class Layout:
         self.add_bounds(builder)
         self.add_linear_constraints(builder)
 
+    def point_admissible(self) -> tuple[sp.csc_matrix, np.ndarray, list, dict[str, slice]] | None:
+        """:meth:`add_admissible`'s ``(A, b, cones, rows)``, written column by column.
+
+        What :meth:`ProgramBuilder.build` assembles from them, or ``None`` where this does
+        not apply.  It applies to point atoms (three coordinates each) whose cones are one
+        second-order cone of three rows with one entry per coordinate (exact cones,
+        ``0 < mu < inf``), with no ``fn`` bound and no linear limit.  Column ``j`` then holds
+        ``G``'s non-zero entries (rows 0 to 5) and its atom's one cone entry: the triplets'
+        sorted CSC, entry for entry (tested against the builder).
+        """
+        na = len(self.atoms)
+        if (
+            not na
+            or self.nx != 3 * na
+            or self.cone.type != "exact"
+            or self.problem.constraints
+            or bool(self._soft.any())
+        ):
+            return None
+        lo, hi = self.normal_bounds
+        if (lo > 0.0).any() or np.isfinite(hi).any():
+            return None
+        mus = self.atom_mu.tolist()
+        spec = self.cone
+        cone_row = np.empty(self.nx, dtype=np.int64)
+        cone_val = np.empty(self.nx)
+        first = mus[0]
+        groups = {first: None} if mus.count(first) == na else {m: None for m in mus}
+        base = 6 + 3 * np.arange(na)
+        for mu in groups:
+            pattern = _cone_triplets(float(mu), None, spec)
+            if len(pattern) != 1 or pattern[0][0] != "soc" or pattern[0][2] != 3:
+                return None
+            rr, cc, vv = pattern[0][1]
+            if sorted(cc.tolist()) != [0, 1, 2] or not (vv != 0.0).all():
+                return None
+            idx = np.arange(na) if len(groups) == 1 else np.flatnonzero(self.atom_mu == mu)
+            for r, c, value in zip(rr.tolist(), cc.tolist(), (-vv).tolist(), strict=True):
+                cone_row[3 * idx + c] = base[idx] + r
+                cone_val[3 * idx + c] = value  # (add_in_cone_triplets' -D entry)
+        G = self.G
+        keep = np.empty((self.nx, 7), dtype=bool)
+        keep[:, :6] = G.T != 0.0
+        keep[:, 6] = True
+        rows = np.empty((self.nx, 7), dtype=np.int64)
+        rows[:, :6] = np.arange(6)
+        rows[:, 6] = cone_row
+        vals = np.empty((self.nx, 7))
+        vals[:, :6] = G.T
+        vals[:, 6] = cone_val
+        m = 6 + 3 * na
+        big = max(m, self.nx, int(keep.sum())) >= np.iinfo(np.int32).max
+        itype = np.int64 if big else np.int32
+        indptr = np.zeros(self.nx + 1, dtype=itype)
+        np.cumsum(keep.sum(axis=1), out=indptr[1:])
+        data: Any = (vals[keep], rows[keep].astype(itype), indptr)
+        A = sp.csc_matrix(data, shape=(m, self.nx))
+        b = np.concatenate([-self.w, np.zeros(3 * na)])
+        soc = _cone("soc", 3, 0.0)
+        return A, b, [_cone("zero", 6, 0.0)] + [soc] * na, {"equilibrium": slice(0, 6)}
+
     def has_upper_bounds(self) -> bool:
         """True when some contact has a finite ``fn_max``."""
         return any(np.isfinite(c.fn_max) for c in self.contacts)
@@ -446,6 +555,9 @@ class Layout:
         Soft-finger torsion enters as ``weight (m / gamma)²`` [N²]; surface contacts
         contribute the sum over their vertex forces (which makes the answer unique).
         """
+        kept = self.__dict__.get("_weight_diagonal")  # (it depends on the contacts alone)
+        if kept is not None:
+            return kept.copy()
         weights = np.array([c.weight for c in self.contacts], dtype=float)
         wgt = weights[np.asarray(self.atom_contact, dtype=int)] if self.atoms else np.zeros(0)
         d = np.zeros(self.nx)
@@ -456,7 +568,8 @@ class Layout:
         if soft.any():
             gamma = np.array([a.torsion for a in self.atoms if a.torsion is not None], dtype=float)
             d[off[soft] + 3] = wgt[soft] / gamma**2
-        return d
+        self.__dict__["_weight_diagonal"] = d
+        return d.copy()
 
     def world_to_local(self, forces: np.ndarray) -> np.ndarray:
         """Local ``x`` of given contact forces (n, 3) [N]; surfaces split evenly over vertices."""

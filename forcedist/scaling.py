@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -66,8 +67,7 @@ def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndar
     for kept in _CONE_GROUPS:
         if kept[0] is cones and kept[1] == len(cones) and kept[2] == m:
             return kept[3], kept[4], kept[5]
-    zero = _zero_rows(program)
-    _, starts = _groups(_block_ids(program))
+    zero, starts = _zero_and_starts(program)
     sizes = np.diff(np.append(starts, m))
     _CONE_GROUPS.insert(0, (cones, len(cones), m, zero, starts, sizes))
     del _CONE_GROUPS[KEPT_PATTERNS:]
@@ -75,6 +75,22 @@ def _cone_groups(program: ConicProgram) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 _CONE_GROUPS: list[tuple] = []
+
+
+def _zero_and_starts(program: ConicProgram) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_zero_rows` and the starts of :func:`_block_ids`' blocks, from one pass.
+
+    A block starts at every row of a zero/nonneg cone and at the first row of every
+    soc/pow3 cone: the rows where :func:`_block_ids` steps (it is ``cumsum(first) - 1``).
+    """
+    kd = [(c.kind, c.dim) for c in program.cones]
+    dims = np.array([d for _, d in kd], dtype=np.int64)
+    single = np.array([k == "zero" or k == "nonneg" for k, _ in kd], dtype=bool)
+    zero = np.repeat(np.array([k == "zero" for k, _ in kd], dtype=bool), dims)
+    first = np.zeros(program.b.shape[0], dtype=bool)
+    first[(np.cumsum(dims) - dims)[~single]] = True
+    first[np.repeat(single, dims)] = True
+    return zero, np.flatnonzero(first)
 
 
 @dataclass(frozen=True)
@@ -229,8 +245,8 @@ class Scaling:
         m, nv = program.A.shape
         scaling = cls(np.ones(nv), np.ones(m), 1.0, 1.0, _zero_rows(program))
         beta = scaling._beta(program.b, program.scale)
-        P = _Entries.of_symmetric(program.P)
-        p_top = float(P.values.max()) * beta**2 if P.values.size else 0.0
+        P = _csc(program.P)  # (both triangles hold the same values: the largest is the stored)
+        p_top = float(np.abs(P.data).max()) * beta**2 if P.data.size else 0.0
         return dataclasses.replace(scaling, beta=beta, cost=_cost(p_top, beta * program.q))
 
     def _beta(self, b: np.ndarray, hint: float | None) -> float:
@@ -320,8 +336,13 @@ class Scaling:
     def apply(self, program: ConicProgram) -> ConicProgram:
         """The scaled program (same sparsity, same cones, same requested tolerance)."""
         A, P = _csc(program.A), _csc(program.P)
-        As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
-        Ps = sp.csc_matrix((P.data * self.p_factors(P), P.indices, P.indptr), shape=P.shape)
+        if (self.row == 1.0).all() and (self.col == 1.0).all():  # (uniform: A times 1.0)
+            As = A
+            pf: Any = self.cost * self.beta**2  # (p_factors' every entry: c β² 1.0 1.0)
+        else:
+            As = sp.csc_matrix((A.data * self.a_factors(A), A.indices, A.indptr), shape=A.shape)
+            pf = self.p_factors(P)
+        Ps = sp.csc_matrix((P.data * pf, P.indices, P.indptr), shape=P.shape)
         return ConicProgram(
             Ps,
             self.q(program.q),

@@ -97,7 +97,7 @@ DENSE_NX = 200
 
 def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray) -> _Kernel:
     off = np.asarray(layout.offsets, dtype=int)
-    mu = np.asarray([a.mu for a in layout.atoms], dtype=float)
+    mu = layout.atom_mu
     plain = mu <= 0.0
     exact = ~plain & np.isfinite(mu) & (layout.cone.type == "exact")
     M, lo, hi = rows
@@ -106,6 +106,7 @@ def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray
             np.where(np.isfinite(lo), np.abs(lo), 0.0), np.where(np.isfinite(hi), np.abs(hi), 0.0)
         )
     dense = layout.nx <= DENSE_NX
+    half = np.arctan(mu)
     G: Any = layout.G
     if dense and not isinstance(G, np.ndarray):  # (a sparse G)
         G = G.toarray()
@@ -123,7 +124,7 @@ def _kernel(layout: Layout, rows: tuple, row_norms: np.ndarray, soft: np.ndarray
         M.toarray() if dense else M,
         size,
         np.concatenate([np.ones(layout.n), row_norms]),
-        (np.cos(np.arctan(mu)), np.sin(np.arctan(mu))),
+        (np.cos(half), np.sin(half)),
     )
 
 
@@ -136,7 +137,9 @@ def _static(layout: Layout) -> _Static:
         and st.cone is layout.cone
     ):
         return st
-    soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
+    soft = layout.__dict__.get("_soft")  # (the layout's own torsion flags, when it has them)
+    if soft is None or soft.shape != (len(layout.atoms),):
+        soft = np.array([a.torsion is not None for a in layout.atoms], dtype=bool)
     rows = _bound_rows(layout)
     norms = _force_row_norms(layout)
     st = _Static(
@@ -144,10 +147,7 @@ def _static(layout: Layout) -> _Static:
         layout.problem.constraints,
         _spread(layout),
         _implied_force(layout),
-        max(
-            (float(c.fn_max) for c in layout.contacts if math.isfinite(c.fn_max) and c.fn_max > 0),
-            default=0.0,
-        ),
+        _top_bound(layout.normal_bounds[1]),
         _metric(layout),
         soft,
         rows,
@@ -159,6 +159,12 @@ def _static(layout: Layout) -> _Static:
     return st
 
 
+def _top_bound(hi: np.ndarray) -> float:
+    """The largest finite ``fn_max > 0`` [N], else 0."""
+    fin = hi[np.isfinite(hi) & (hi > 0.0)]
+    return float(fin.max()) if fin.size else 0.0
+
+
 def _spread(layout: Layout) -> float:
     if not layout.atoms:
         return 1.0
@@ -167,13 +173,18 @@ def _spread(layout: Layout) -> float:
         positions = np.array([a.position for a in layout.atoms])
     pts = positions - layout.reference_point
     spread = float(np.max(np.linalg.norm(pts, axis=1)))
-    gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
+    soft = layout.__dict__.get("_soft")
+    if soft is not None and soft.shape == (len(layout.atoms),) and not soft.any():
+        gamma = 0.0  # (no torsion, from the layout's own flags)
+    else:
+        gamma = max((a.torsion for a in layout.atoms if a.torsion is not None), default=0.0)
     spread = max(spread, float(gamma))
     return spread if math.isfinite(spread) and spread > 0.0 else 1.0
 
 
 def _implied_force(layout: Layout) -> float:
-    best = max((float(c.fn_min) for c in layout.contacts), default=0.0)
+    lo = layout.normal_bounds[0]
+    best = float(lo.max()) if lo.size else 0.0
     for con in layout.problem.constraints:
         norms = np.linalg.norm(con.C, axis=1)
         gap = np.maximum(np.maximum(con.lower, 0.0), np.maximum(-con.upper, 0.0))
@@ -296,6 +307,9 @@ def atom_mus(layout: Layout, cone_mu: np.ndarray | None) -> list[float]:
 def _metric(layout: Layout) -> np.ndarray:
     """``S`` with ``S x`` in [N]: torsional moments divided by their radius, shape ``(nx,)``."""
     s = np.ones(layout.nx)
+    soft = layout.__dict__.get("_soft")
+    if soft is not None and soft.shape == (len(layout.atoms),) and not soft.any():
+        return s  # (no torsion: the layout's own flags say so without a pass)
     for k, a in enumerate(layout.atoms):
         if a.torsion is not None:
             s[layout.offsets[k] + 3] = 1.0 / a.torsion
@@ -487,10 +501,9 @@ def _bound_rows(layout: Layout) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
     """
     from .layout import linear_rows
 
-    lo = np.array([c.fn_min for c in layout.contacts], dtype=float)
-    hi = np.array([c.fn_max for c in layout.contacts], dtype=float)
+    lo, hi = layout.normal_bounds
     if not layout.problem.constraints:  # (the contacts' fn alone: no sparse stacking)
-        return layout.normal_matrix.copy(), lo, hi
+        return layout.normal_matrix, lo, hi  # (read only, as the layout's own)
     M, c_lo, c_hi = linear_rows(layout)
     return (
         sp.vstack([layout.normal_matrix, sp.csr_matrix(M)], format="csr"),

@@ -116,17 +116,30 @@ def solve_distribution(
     polisher: NewtonKernel | None = None
     refused = 0.0  # [s] a loose solve whose answer the polish did not certify
     if kept is not None:  # the kept equilibration and Solution template (docs/design.md §30)
-        if kept.scaling is None:
-            kept.scaling = KeptScaling(kept.program)
         backend.check(program)
         polisher = _polisher(kept, name) if polish == "dual-newton" else None
         if polisher is not None:
             start = START_GAP if solver is None and not solver_options else None
-            raw = backend.solve_kept(program, kept.scaling, polish=False, start=start)
-            sol = polisher.polish(layout, raw, program, backend)
+            if start is not None:
+                if kept.start_scaling is None:
+                    kept.start_scaling = KeptScaling(kept.program, uniform=True)
+                sc = kept.start_scaling
+            else:
+                if kept.scaling is None:
+                    kept.scaling = KeptScaling(kept.program)
+                sc = kept.scaling
+            lean = None if start is None else backend.start_duals(program, sc, kept.eq, start)
+            if lean is not None:  # (the solver's equilibrium duals alone)
+                lam0, refused = lean
+                sol = None if lam0 is None else polisher.polish_from(layout, lam0, refused, backend)
+            else:
+                raw = backend.solve_kept(program, sc, polish=False, start=start)
+                sol = polisher.polish(layout, raw, program, backend)
+                refused = raw.solve_time_s or 0.0
             if sol is not None:
                 return sol
-            refused = raw.solve_time_s or 0.0
+        if kept.scaling is None:
+            kept.scaling = KeptScaling(kept.program)
         raw = backend.solve_kept(program, kept.scaling)
         if name in FAST_OBJECTIVES:  # (its Solution kernel made on first use)
             solved = kept.solved
@@ -166,6 +179,7 @@ class _Structure:
     check: ConeCheck | None = None
     x_ref: np.ndarray | None = None
     scaling: KeptScaling | None = None
+    start_scaling: KeptScaling | None = None
     solved: SolvedKernel | None = None
     newton: Any = None  # the dual Newton route's NewtonKernel, False where it does not apply
 
@@ -224,9 +238,8 @@ def _arrays(items: tuple) -> tuple:
     if all(type(item) is kind for item in items):  # (one class: one getter for all)
         get = _fields_of(kind)
         nd = np.ndarray
-        return tuple(
-            [value.tobytes() for item in items for value in get(item) if isinstance(value, nd)]
-        )
+        values = [value for fields in map(get, items) for value in fields if isinstance(value, nd)]
+        return tuple(map(nd.tobytes, values))
     out: list[bytes] = []
     keep = out.append
     for item in items:
