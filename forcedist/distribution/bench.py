@@ -431,7 +431,7 @@ def _performance_scaling(repeat: int) -> list[BenchRow]:
     import tracemalloc
 
     from ..backends.clarabel_backend import _cones, _settings
-    from ..bench.timing import against
+    from ..bench.timing import against, time_interleaved
 
     case = "performance/scaling"
     rows: list[BenchRow] = []
@@ -441,27 +441,22 @@ def _performance_scaling(repeat: int) -> list[BenchRow]:
         layout = Layout(problem)
         prog = get_objective("min_norm").build(layout, {})
         fresh = _fresh_bare(prog, _cones(prog), _settings(False))
-        base = row(
-            case,
-            f"bare clarabel fresh, prebuilt [{n} contacts]",
-            time_calls(functools.partial(fresh, prog.b), calls, 1),
+        # every forcedist call builds the layout and program afresh (no kept structure,
+        # §30.3); one call of each route per round, as in the other performance cases
+        t = time_interleaved(
+            {
+                "bare": functools.partial(fresh, prog.b),
+                "exact": functools.partial(_uncached, problem, False),
+                "fast": functools.partial(_uncached, problem, True),
+                "build": functools.partial(ring_problem, n),
+            },
+            calls,
+            1,
         )
-        # every call builds the layout and program afresh (no kept structure, §30.3)
-        exact = row(
-            case,
-            f"forcedist.solve fast_path=False [{n}]",
-            time_calls(functools.partial(_uncached, problem, False), calls, 1),
-        )
-        fast = row(
-            case,
-            f"forcedist.solve (closed form) [{n}]",
-            time_calls(functools.partial(_uncached, problem, True), calls, 1),
-        )
-        build = row(
-            case,
-            f"problem construction + validation [{n}]",
-            time_calls(functools.partial(ring_problem, n), calls, 1),
-        )
+        base = row(case, f"bare clarabel fresh, prebuilt [{n} contacts]", t["bare"])
+        exact = row(case, f"forcedist.solve fast_path=False [{n}]", t["exact"])
+        fast = row(case, f"forcedist.solve (closed form) [{n}]", t["fast"])
+        build = row(case, f"problem construction + validation [{n}]", t["build"])
         tracemalloc.start()
         solve(problem, fast_path=False)
         _, peak = tracemalloc.get_traced_memory()
