@@ -47,7 +47,7 @@ def contact_frame(normal: np.ndarray, tangent: np.ndarray | None = None) -> np.n
     n = normal
     if tangent is None:
         ex = np.array([1.0, 0.0, 0.0])
-        guess = ex if np.linalg.norm(np.cross(ex, n)) > 1e-6 else np.array([0.0, 1.0, 0.0])
+        guess = ex if np.linalg.norm(_cross(ex, n)) > 1e-6 else np.array([0.0, 1.0, 0.0])
     else:
         guess, size = v.normalized(np.asarray(tangent, dtype=float))  # no overflow
         if size == 0.0:
@@ -57,8 +57,17 @@ def contact_frame(normal: np.ndarray, tangent: np.ndarray | None = None) -> np.n
     if norm < 1e-9:
         raise InputError("tangent", "must not be parallel to the normal", tangent)
     t1 = t1 / norm
-    t2 = np.cross(n, t1)
-    return np.column_stack([t1, t2, n])
+    t2 = _cross(n, t1)
+    R = np.empty((3, 3))
+    R[:, 0], R[:, 1], R[:, 2] = t1, t2, n
+    return R
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.cross`` of two 3-vectors, the same products and differences (bit for bit)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @dataclass(frozen=True)

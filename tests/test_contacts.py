@@ -152,3 +152,22 @@ def test_layout_aggregates_match_the_grasp_map(seed):
         wrench[:3] += f
         wrench[3:] += np.cross(c.position - o, f) + m
     assert np.allclose(layout.G @ x, wrench, atol=1e-10)
+
+
+def test_contact_frame_equals_the_numpy_cross_products_bit_for_bit():
+    """``contact_frame`` forms its cross products on floats: the same numbers as numpy's."""
+    from forcedist.contacts import _cross, contact_frame
+
+    rng = np.random.default_rng(5)
+    for _ in range(2000):
+        a = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8, 3)
+        b = rng.normal(size=3) * 10.0 ** rng.uniform(-8, 8, 3)
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
+        n = a / np.linalg.norm(a)
+        ex = np.array([1.0, 0.0, 0.0])
+        guess = ex if np.linalg.norm(np.cross(ex, n)) > 1e-6 else np.array([0.0, 1.0, 0.0])
+        t1 = guess - np.dot(guess, n) * n
+        t1 /= np.linalg.norm(t1)
+        R = contact_frame(n)
+        assert np.array_equal(R, np.column_stack([t1, np.cross(n, t1), n]))
+        assert R.flags.c_contiguous
