@@ -23,6 +23,8 @@ from forcedist.errors import InputError
 from forcedist.layout import Layout
 from forcedist.thread import forces as fv
 from forcedist.thread.analysis import Start, _com_min_angle, analyse_start, load_of
+from forcedist.thread.contact import Pose
+from forcedist.thread.edges import crease_curve, edge_offsets, normal_separation, position_tolerance
 from forcedist.thread.geometry import HELICAL, ThreadGeometry
 from forcedist.thread.iso import (
     ToleranceClass,
@@ -33,14 +35,7 @@ from forcedist.thread.iso import (
     parse_tolerance,
 )
 from forcedist.thread.mesh import chordal_deviation, mesh_length, nut_outer_radius
-from forcedist.thread.search import (
-    Pose,
-    crease_curve,
-    edge_offsets,
-    normal_separation,
-    position_tolerance,
-    refine,
-)
+from forcedist.thread.refine import refine
 from forcedist.thread.sweep import searcher_for, summarise
 
 MU, MASS, PUSH = 0.3, 0.005, 2.0
@@ -851,7 +846,8 @@ def test_rolling_pivots_on_the_three_point_file():
     new contacts are distinct minima (a gap maximum of at least ``DISTINCT`` on the path
     between every pair).
     """
-    from forcedist.thread.search import DISTINCT, Searcher
+    from forcedist.thread.search import Searcher
+    from forcedist.thread.valleys import DISTINCT
 
     roll = Searcher(GEO, 0.5, pivot="roll")
     p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
@@ -880,7 +876,7 @@ def test_valley_rule_keeps_a_line_contact_one_and_tells_turns_apart(rh):
     in one valley (no gap rise of ``DISTINCT`` between them); the same flank one turn up
     is another valley (the crest between them rises by far more than ``DISTINCT``).
     """
-    from forcedist.thread.search import DISTINCT
+    from forcedist.thread.valleys import DISTINCT
 
     # one lead deeper than the rest computed there (a lead along z maps the thread to itself)
     pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
@@ -907,13 +903,14 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     contact within the correction cap is ``search_failed`` with its reason, in the result,
     the headline and the Solution.
     """
-    from forcedist.thread import analysis, search
+    from forcedist.thread import analysis
+    from forcedist.thread import rolling as roll_module
     from forcedist.thread.answer import solution_of
 
     p = _two_point(rolling)
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert ok.state == "unstable_two_point" and ok.failure == ""
-    assert max(c.depth for c in ok.contacts) <= search.DEPTH_TOL * GEO.pitch
+    assert max(c.depth for c in ok.contacts) <= roll_module.DEPTH_TOL * GEO.pitch
     monkeypatch.setattr(analysis, "DEPTH_TOL", -1e-6)
     deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert deep.state == "search_failed" and "refused" in deep.failure
@@ -921,8 +918,8 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     assert sol.status == "solver_error" and sol.message == deep.failure
     assert sol.result.headline.startswith("search failed")
     assert sol.result.to_dict()["failure"] == deep.failure
-    monkeypatch.setattr(analysis, "DEPTH_TOL", search.DEPTH_TOL)
-    monkeypatch.setattr(search, "ROLL_CAP", 1e-12)
+    monkeypatch.setattr(analysis, "DEPTH_TOL", roll_module.DEPTH_TOL)
+    monkeypatch.setattr(roll_module, "ROLL_CAP", 1e-12)
     capped = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert capped.state == "search_failed" and capped.failure.startswith("step 2")
 
@@ -933,7 +930,7 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
     correction reached 0.47 mm): a three-point state with every depth and every test
     point's overlap within ``DEPTH_TOL · P``.
     """
-    from forcedist.thread.search import DEPTH_TOL
+    from forcedist.thread.rolling import DEPTH_TOL
 
     p = fd.load_problem(PROBLEMS / "thread_m8_offset.toml")
     assert p.geometry == GEO
@@ -946,7 +943,7 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
 
 def _distinct_or_refused(searcher, a) -> None:
     """A rolling search's answer: refused with its reason, or distinct shallow contacts."""
-    from forcedist.thread.search import DEPTH_TOL
+    from forcedist.thread.rolling import DEPTH_TOL
 
     if a.state == "search_failed":
         assert a.failure and a.force is None
@@ -1063,7 +1060,7 @@ def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
     toppling (``unstable_two_point``); now no increment raises the centre of mass and the
     tip stays in the entry.
     """
-    from forcedist.thread.search import PHI_MAX
+    from forcedist.thread.queries import PHI_MAX
 
     a = analyse_start(rolling, Start(math.radians(1.0), 0.0, 0.0), MU, MASS, PUSH)
     assert a.state != "search_failed", a.failure

@@ -28,20 +28,12 @@ import numpy as np
 
 from ..wrench import DEFAULT_GRAVITY
 from . import forces as fv
+from .contact import Pose, ThreadContact, Turn, start_rotation
 from .geometry import HELICAL, ThreadGeometry
-from .search import (
-    DEPTH_TOL,
-    LINE_TOL,
-    MAX_MERGES,
-    PHI_MAX,
-    Pose,
-    Searcher,
-    ThreadContact,
-    Turn,
-    line_direction,
-    refine,
-    start_rotation,
-)
+from .queries import PHI_MAX
+from .refine import LINE_TOL, line_direction, refine
+from .rolling import DEPTH_TOL, MAX_MERGES
+from .search import Searcher
 
 STATES = (
     "stable_three_point",

@@ -1,0 +1,464 @@
+"""Rolling pivots: re-closing the contacts after each increment of a rotation.
+
+(docs/design.md §33.)  After each rotation increment the pivots move to the lowest points
+of their valleys and the bolt is moved by the least-norm twist that closes their gaps; a
+new contact is a test point touching outside the pivots' valleys.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from .contact import Pose, Turn, _gradient, _twisted
+from .queries import ANGLE_TOL
+from .valleys import Valleys, _depth_b, _depth_n
+
+ROLL_TOL = 1e-9
+"""A rolled pivot's exact gap [m] is closed to within this (:meth:`Searcher.roll`)."""
+ROLL_CAP = 1.0 / 40.0
+"""Most total twist correction [pitches] of one rolled increment (:meth:`Searcher.roll`)."""
+ROLL_ITER = 40
+"""Most correction moves of one rolled increment."""
+DEPTH_TOL = 1e-6
+"""Largest depth of intersection [pitches] a rolling search's contacts may show; a deeper
+one is refused (state ``search_failed``), never reported (docs/design.md §33)."""
+ROLL_MIN_STEP = 1e-6
+"""Smallest rotation increment [rad] tried before a failed roll is reported, or before two
+pivots whose valleys merge in every smaller increment are merged into one contact."""
+MAX_MERGES = 4
+"""Most pivot merges (:meth:`Searcher.merged`) one rolling search may go through before it
+is refused (``search_failed``)."""
+SIDE_H0 = 1.0 / 256.0
+"""First step [pitches] of a pivot's nut-side minimum search (:meth:`Searcher.roll`)."""
+SIDE_NEAR = 1.0 / 16.0
+"""A nut-side minimum farther than this [pitches] from the bolt-side one is another contact."""
+SIDE_SWITCHES = 3
+"""Most side changes of one pivot in one :meth:`Searcher.roll`."""
+SIDE_EDGE_TOL = 1e-8
+"""Distance [m] from a kink of a solid's surface within which a pivot lies on its edge."""
+FD_AFTER = 3
+"""Failed halvings in a row after which :meth:`Searcher.roll` takes its slopes by differences."""
+FD_STEP = 1e-8
+"""Twist step [m] of those differences (:meth:`Searcher._numeric_rows`)."""
+
+
+class Rolling(Valleys):
+    """Rotations about rolling pivots (``pivot="roll"``)."""
+
+    def roll(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        subset: tuple[np.ndarray, np.ndarray] | None = None,
+        polish: bool = False,
+    ) -> tuple[Pose, list[np.ndarray], bool]:
+        """Re-find the pivots as the lowest points of their valleys and restore contact.
+
+        Each pivot moves to a local minimum of :meth:`surface_gap` near it and then to the
+        lowest test point of its valley (:meth:`outside_basins`), if any lies lower, and
+        descends again from there.  Its gap ``g_j`` is the exact separation on the side
+        that owns the contact: a pivot whose nearby minimum of :meth:`nut_surface_gap` lies
+        on a nut edge while the bolt point is on a bolt face (a nut edge on a bolt face, a
+        kink of the bolt-side gap) is tracked on the nut surface, the rest on the bolt
+        surface; once closed, a side whose minimum lies deeper (over its gradient norm)
+        than the tracked one's takes over (at most :data:`SIDE_SWITCHES` times).  The bolt
+        is then moved by the least-norm twist ``ξ = (v, L ω)`` that closes every ``g_j`` to
+        first order, ``k_j s_j [n_j · v + ω · ((x_j - c) × n_j)] = -g_j`` (``n_j``, ``s_j``:
+        the unit gradient, out of the other solid, of the side's gap function at the pivot
+        ``x_j`` and its norm; ``c`` the pivots' mean; ``L`` the bolt's half-diagonal;
+        :func:`_twisted`).  ``k_j`` is the secant factor of the previous move (the slope the
+        gap showed over the slope predicted); a move that does not reduce the largest
+        ``|g_j|`` is halved and retried, and after :data:`FD_AFTER` such halvings in a row
+        (at an edge across an edge the one-sided gradient is not the slope) the rows are
+        taken by differences of the re-found minima (:meth:`_numeric_rows`).  It stops
+        when every ``|g_j| <= ROLL_TOL`` and no point of a valley lies lower.  ``subset``:
+        the test points (:meth:`candidates`).  ``polish`` (a state's final pose): once
+        closed, the minima are re-found with the kink-valley walk (:meth:`surface_min`) and
+        the gaps closed again with them.
+
+        Returns ``(pose, pivots (world: the bolt or nut surface point), ok)``; ``ok`` is
+        ``False`` when the gaps could not be closed within :data:`ROLL_ITER` moves whose
+        lengths ``|ξ|`` sum to at most ``ROLL_CAP · P`` (docs/design.md §33).
+        """
+        geo = self.geo
+        cap = ROLL_CAP * geo.pitch
+        L = math.hypot(geo.length, geo.size.d / 2)
+        params = [self.bolt_params(pose, p)[0] for p in pivots]
+        nparams = [np.array([math.atan2(p[1], p[0]), p[2]]) for p in pivots]
+        nut_side = np.zeros(len(pivots), dtype=bool)  # the pivot lies on a nut edge
+        switches = np.zeros(len(pivots), dtype=int)
+        used = 0.0
+        halved, numeric = 0, False  # failed halvings in a row; slopes by differences
+        factor = np.ones(len(pivots))
+        fine = False  # the minima found with the kink-valley walk
+        # the last accepted base: (pose, its gaps, the move ξ, its centre, predicted change)
+        last: tuple[Pose, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        for it in range(ROLL_ITER):
+            walk = fine or numeric  # the kink-valley walk: a state's end, or slopes by differences
+            found = [self.surface_min(pose, float(q[0]), float(q[1]), polish=walk) for q in params]
+            nfound: list[tuple[float, float, float] | None] = [
+                self.surface_min(pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk)
+                if nut_side[j]
+                else None
+                for j, q in enumerate(nparams)
+            ]
+            tracked = [
+                nf[2] if nf is not None else f[2] for f, nf in zip(found, nfound, strict=True)
+            ]
+            deeper = switched = False
+            # the valleys' test points: at the first move and once closed (in between the
+            # moves are corrections of at most ROLL_CAP P and the pivots stay in them)
+            check = it == 0 or max(abs(t) for t in tracked) <= ROLL_TOL
+            if check:
+                x, g = self._gaps(pose, subset)
+                for j, f in enumerate(found):
+                    pivot = pose.apply(geo.bolt_point(f[0], f[1]))
+                    low = np.flatnonzero(g < tracked[j] - ROLL_TOL)
+                    low = low[np.argsort(g[low])][:256]
+                    if not len(low):
+                        continue
+                    inside = ~self.outside_basins(pose, x[low], [pivot])
+                    if inside.any():
+                        q = self.bolt_params(pose, x[low[int(np.argmax(inside))]])[0]
+                        again = self.surface_min(pose, float(q[0]), float(q[1]))
+                        if again[2] < tracked[j] - ROLL_TOL:
+                            found[j], deeper = again, True
+                            nut_side[j], nfound[j] = False, None
+                            tracked[j] = again[2]
+                # the two-sided separation: a nut edge on a bolt face is a kink of the
+                # bolt-side gap and a minimum of the nut-side one; each pivot is tracked on
+                # the side whose minimum near it is the deeper (docs/design.md §33)
+                for j, f in enumerate(found):
+                    if switches[j] >= SIDE_SWITCHES:
+                        continue
+                    xb = pose.apply(geo.bolt_point(f[0], f[1]))
+                    if it == 0 and not nut_side[j]:  # by the features: a nut edge on a bolt face
+                        q = np.array([math.atan2(xb[1], xb[0]), xb[2]])
+                        nf = self.surface_min(
+                            pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk
+                        )
+                        y = geo.nut_point(float(nf[0]), float(nf[1]))
+                        near = float(np.linalg.norm(y - xb)) <= SIDE_NEAR * geo.pitch
+                        b_edge = geo.bolt_feature(pose.inverse(xb), SIDE_EDGE_TOL)[1]
+                        n_edge = geo.nut_feature(y, SIDE_EDGE_TOL)[1]
+                        if near and n_edge and not b_edge:
+                            nparams[j], nfound[j], nut_side[j] = np.array(nf[:2]), nf, True
+                            tracked[j] = nf[2]
+                        continue
+                    held = nfound[j]
+                    if held is not None:  # on the nut side
+                        y = geo.nut_point(float(held[0]), float(held[1]))
+                        flip = _depth_b(geo, xb, f[2]) < _depth_n(geo, pose, y, held[2]) - ROLL_TOL
+                    else:
+                        q = np.array([math.atan2(xb[1], xb[0]), xb[2]])
+                        nf = self.surface_min(
+                            pose, float(q[0]), float(q[1]), SIDE_H0 * geo.pitch, True, walk
+                        )
+                        y = geo.nut_point(float(nf[0]), float(nf[1]))
+                        near = float(np.linalg.norm(y - xb)) <= SIDE_NEAR * geo.pitch
+                        flip = near and (
+                            _depth_n(geo, pose, y, nf[2]) < _depth_b(geo, xb, f[2]) - ROLL_TOL
+                        )
+                    if flip:
+                        nut_side[j] = not nut_side[j]
+                        switches[j] += 1
+                        switched = True
+                        if nut_side[j]:
+                            nparams[j], nfound[j], tracked[j] = np.array(nf[:2]), nf, nf[2]
+                        else:
+                            nfound[j], tracked[j] = None, f[2]
+            params = [np.array(f[:2]) for f in found]
+            for j, got in enumerate(nfound):
+                if got is not None:
+                    nparams[j] = np.array(got[:2])
+            xs = [
+                geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
+                if nut_side[j]
+                else pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+                for j, q in enumerate(params)
+            ]
+            gaps = np.array(tracked)
+            worst = float(np.max(np.abs(gaps)))
+            if not deeper and not switched and worst <= ROLL_TOL:
+                if fine or not polish:
+                    return pose, xs, True
+                fine, last = True, None  # closed: look again with the valley walk
+                continue
+            if deeper or switched:
+                factor, last = np.ones(len(pivots)), None
+            elif last is not None:
+                base, g0, xi, c0, pred = last
+                if worst >= float(np.max(np.abs(g0))):  # no better: halve the move, retry
+                    used -= 0.5 * float(np.linalg.norm(xi))
+                    halved += 1
+                    if numeric and halved >= FD_AFTER:
+                        # the difference rows stall too: were the base's minima its valleys'
+                        # lowest points?  The moves' minima, searched again at the base, may
+                        # lie lower (a flat valley whose search stalled above its bottom, so
+                        # that no move could look better): then the base's gaps were misread,
+                        # and the correction starts again from the base with the lower ones
+                        reread = self._pivot_gaps(base, params, nparams, nut_side, walk)
+                        if np.any(reread < g0 - ROLL_TOL):
+                            pose, last, factor, halved = base, None, np.ones(len(pivots)), 0
+                            continue
+                    if halved >= FD_AFTER and not numeric:
+                        # the one-sided gradients mislead (an edge across an edge): from
+                        # the base, take the slopes by differences of the re-found minima
+                        numeric, halved, last, pose = True, 0, None, base
+                        continue
+                    last = (base, g0, xi / 2, c0, pred / 2)
+                    pose = _twisted(base, xi / 2, L, c0)
+                    continue
+                halved = 0
+                safe = np.where(np.abs(pred) > 0.0, pred, 1.0)
+                ratio = np.where(np.abs(pred) > 1e-3 * np.abs(g0).max(), (gaps - g0) / safe, 1.0)
+                factor = factor * np.clip(ratio, 0.2, 5.0)
+            c = np.mean(xs, axis=0)
+            if numeric:
+                J = self._numeric_rows(pose, params, nparams, nut_side, c, L, walk)
+                factor = np.ones(len(pivots))
+            rows = []
+            for j, (xq, k) in enumerate(zip(xs, factor, strict=True)):
+                if numeric:
+                    break
+                if nut_side[j]:  # the bolt's gap at the nut point: -s m · (motion there)
+                    m, scale = _gradient(geo.bolt_gap, pose.inverse(xq))
+                    n = -(pose.R @ m)
+                else:
+                    n, scale = _gradient(geo.nut_gap, xq)
+                rows.append(k * scale * np.concatenate([n, np.cross(xq - c, n) / L]))
+            if not numeric:
+                J = np.array(rows)
+            xi = np.linalg.lstsq(J, -gaps, rcond=None)[0]
+            used += float(np.linalg.norm(xi))
+            if used > cap and not numeric:  # a near-singular one-sided model: differences
+                used -= float(np.linalg.norm(xi))
+                numeric, halved, last = True, 0, None
+                continue
+            if used > cap:
+                return pose, xs, False
+            last = (pose, gaps, xi, c, J @ xi)
+            pose = _twisted(pose, xi, L, c)
+        xs = [
+            geo.nut_point(float(nparams[j][0]), float(nparams[j][1]))
+            if nut_side[j]
+            else pose.apply(geo.bolt_point(float(q[0]), float(q[1])))
+            for j, q in enumerate(params)
+        ]
+        return pose, xs, False
+
+    def _numeric_rows(
+        self,
+        pose: Pose,
+        params: list[np.ndarray],
+        nparams: list[np.ndarray],
+        nut_side: np.ndarray,
+        centre: np.ndarray,
+        length: float,
+        polish: bool,
+    ) -> np.ndarray:
+        """The twist Jacobian ``(k, 6)`` of the pivots' gaps by forward differences.
+
+        Each pivot's minimum (on its side, as :meth:`roll` finds it: :meth:`surface_min`
+        from its parameters) is re-found at the pose moved by each unit twist of ``FD_STEP``
+        [m] (``ξ = (v, L ω)`` about ``centre``); the differences over the step are the
+        rows.  Used when the one-sided gradients mislead (docs/design.md §33).
+        """
+
+        def gaps(at: Pose) -> np.ndarray:
+            return self._pivot_gaps(at, params, nparams, nut_side, polish)
+
+        g0 = gaps(pose)
+        cols = []
+        for k in range(6):
+            e = np.zeros(6)
+            e[k] = FD_STEP
+            cols.append((gaps(_twisted(pose, e, length, centre)) - g0) / FD_STEP)
+        return np.column_stack(cols)
+
+    def _pivot_gaps(
+        self,
+        pose: Pose,
+        params: list[np.ndarray],
+        nparams: list[np.ndarray],
+        nut_side: np.ndarray,
+        polish: bool,
+    ) -> np.ndarray:
+        """Each pivot's gap [m] at ``pose``, shape ``(k,)``.
+
+        The local minimum on the pivot's side (:meth:`roll`), found by :meth:`surface_min`
+        from its bolt (or nut) parameters.
+        """
+        h_nut = SIDE_H0 * self.geo.pitch
+        out = []
+        for j, q in enumerate(params):
+            if nut_side[j]:
+                n0, n1 = float(nparams[j][0]), float(nparams[j][1])
+                f = self.surface_min(pose, n0, n1, h_nut, True, polish)
+            else:
+                f = self.surface_min(pose, float(q[0]), float(q[1]), polish=polish)
+            out.append(f[2])
+        return np.array(out)
+
+    def roll_until_contact(
+        self,
+        pose: Pose,
+        pivots: list[np.ndarray],
+        axis_of: Callable[[Pose, list[np.ndarray]], tuple[np.ndarray, np.ndarray]],
+        limit: float,
+        stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
+        height_of: Callable[[Pose], float] | None = None,
+    ) -> Turn:
+        """Turn the bolt about its rolling pivots until a new contact appears.
+
+        ``axis_of(pose, pivots) -> (centre, unit axis)`` gives the rotation axis at a pose
+        (the sense is kept continuous); after each increment the pivots roll
+        (:meth:`roll`) and the axis moves with them.  A new contact is a test point with
+        gap ``<= 0`` outside the pivots' valleys (:meth:`touching`); the increment that
+        meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
+        angle from a pose at which the rotation stops anyway (the centre of mass's lowest
+        point about the present axis); ``limit``: the largest total angle [rad].
+        ``height_of(pose)``: the height [m] that must descend along the rolled path (the
+        centre of mass's): an increment that raises it is halved, and when it still rises
+        at :data:`ROLL_MIN_STEP` the rotation ends ``"stop"`` there (the rolled pivots move
+        the axis, so the lowest point about one axis is not the lowest point of the path).
+
+        Two pivots whose valleys merge after an increment (:meth:`merged`) are an overshoot
+        first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
+        the contacts of the end pose merge, the rotation ends ``"merged"`` with the distinct
+        pivots left (docs/design.md §33).
+        """
+        geo = self.geo
+        pose, pivots, ok = self.roll(pose, pivots)
+        if not ok:
+            why = "the pivots could not be brought into contact at the start of the rotation"
+            return Turn(0.0, pose, pivots, None, "failed", [pose], why)
+        kept = self.merged(pose, pivots)
+        if len(kept) < len(pivots):
+            return Turn(0.0, pose, kept, None, "merged", [pose])
+        centre, axis = axis_of(pose, pivots)
+        reach = float(np.max(np.linalg.norm(pose.apply(self.bolt.vertices) - centre, axis=1)))
+        reach += geo.pitch
+        coarse = geo.pitch / 40 / reach  # no feature is thinner than P/40 of motion
+        window, slack = geo.pitch / 4 / reach, geo.pitch / 40
+        cb = pose.inverse(pivots[0])
+        ref: dict = {}
+
+        def recull(phi: float, at: Pose) -> None:
+            c = at.apply(cb)
+            rb = np.linalg.norm(at.apply(self._bolt_points) - c, axis=1)
+            rn = np.linalg.norm(self._nut_inner - c, axis=1)
+            ref.update(
+                phi=phi, c=c, sub=self.candidates(at, rb * window + slack, rn * window + slack)
+            )
+
+        def test(phi: float, at: Pose, piv: list[np.ndarray]) -> tuple[float, np.ndarray | None]:
+            if phi - ref["phi"] > window or np.linalg.norm(at.apply(cb) - ref["c"]) > slack:
+                recull(phi, at)
+            return self.touching(at, piv, ref["sub"])
+
+        def advance(state: tuple, step: float) -> tuple | None:
+            """The state turned by ``step`` and rolled, or ``None`` (the roll failed)."""
+            at, piv, c0, a0 = state[:4]
+            moved, piv2, ok = self.roll(at.rotated(c0, a0, step), piv, ref["sub"])
+            if not ok:
+                return None
+            if len(self.merged(moved, piv2)) < len(piv2):  # no axis through merged pivots
+                return moved, piv2, c0, a0, True
+            c1, a1 = axis_of(moved, piv2)
+            return moved, piv2, c1, (a1 if float(a1 @ a0) >= 0.0 else -a1), False
+
+        def failed(state: tuple, phi: float, step: float) -> Turn:
+            why = (
+                f"the pivots could not be kept within {ROLL_TOL:.0e} m of contact by twist "
+                f"corrections of at most {ROLL_CAP:g} P per increment (after {phi:.4g} rad, "
+                f"increments down to {step:.1e} rad)"
+            )
+            return Turn(phi, state[0], state[1], None, "failed", poses, why)
+
+        def merges(trial: tuple | None) -> bool:
+            return trial is not None and trial[4]
+
+        def merged_turn(angle: float, trial: tuple) -> Turn:
+            """The turn ending ``"merged"`` at ``trial``'s pose, its distinct pivots kept."""
+            poses.append(trial[0])
+            return Turn(angle, trial[0], self.merged(trial[0], trial[1]), None, "merged", poses)
+
+        def end_turn(angle: float, at: Pose, piv: list[np.ndarray], point, end: str) -> Turn:
+            """The turn's end, or ``"merged"`` when its contacts merged at the end pose."""
+            every = [*piv] if point is None else [*piv, point]
+            kept = self.merged(at, every)
+            if len(kept) < len(every):
+                return Turn(angle, at, kept, None, "merged", poses)
+            return Turn(angle, at, piv, point, end, poses)
+
+        def settle(state: tuple) -> tuple[Pose, list[np.ndarray]]:
+            """The end pose with its pivots closed on the valley walk (or as it was)."""
+            at, piv, ok = self.roll(state[0], state[1], ref["sub"], polish=True)
+            return (at, piv) if ok else (state[0], state[1])
+
+        state = (pose, pivots, centre, axis, False)
+        recull(0.0, pose)
+        phi = 0.0
+        poses = [pose]
+        g, point = test(phi, pose, pivots)
+        if point is not None:
+            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"], polish=True)
+            if not ok:
+                at, piv = pose, [*pivots, point]
+            poses[:] = [at]
+            return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
+        ceiling = math.inf  # the increment that last had to be halved for the height
+        while phi < limit - 1e-15:
+            step = min(max(0.5 * g / reach, coarse), limit - phi, ceiling)
+            stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
+            ending = stop <= step
+            step = min(step, stop)
+            h0 = math.inf if height_of is None else height_of(state[0])
+
+            def rises(trial: tuple, h0: float = h0) -> bool:
+                return height_of is not None and height_of(trial[0]) > h0
+
+            trial = advance(state, step)
+            # a smaller increment rolls less (a merge may be an overshoot, and a rise of
+            # the centre of mass means its lowest point on the path lies within the step)
+            while (trial is None or merges(trial) or rises(trial)) and step > ROLL_MIN_STEP:
+                step, ending = 0.5 * step, False
+                ceiling = step if trial is not None and rises(trial) else ceiling
+                trial = advance(state, step)
+            if trial is None:
+                return failed(state, phi, step)
+            if merges(trial):
+                return merged_turn(phi + step, trial)
+            if rises(trial):  # the path's lowest point, to within ROLL_MIN_STEP
+                return end_turn(phi, *settle(state), None, "stop")
+            g_t, point = test(phi + step, trial[0], trial[1])
+            if point is not None:
+                lo, hi, hit = 0.0, step, (trial, point)
+                while hi - lo > ANGLE_TOL:
+                    mid = 0.5 * (lo + hi)
+                    t_mid = advance(state, mid)
+                    if t_mid is None:
+                        return failed(state, phi, mid)
+                    if merges(t_mid):
+                        return merged_turn(phi + mid, t_mid)
+                    _, p_m = test(phi + mid, t_mid[0], t_mid[1])
+                    if p_m is not None:
+                        hi, hit = mid, (t_mid, p_m)
+                    else:
+                        lo = mid
+                # the vertex test sees the new valley late: close it with the pivots
+                # (if that fails the bisected pose stands; the depth check decides)
+                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"], polish=True)
+                if not ok:
+                    at, piv = hit[0][0], [*hit[0][1], hit[1]]
+                poses.append(at)
+                return end_turn(phi + hi, at, piv[:-1], piv[-1], "contact")
+            state, phi, g = trial, phi + step, g_t
+            poses.append(state[0])
+            if ending:
+                return end_turn(phi, *settle(state), None, "stop")
+        return end_turn(phi, *settle(state), None, "limit")
