@@ -581,38 +581,54 @@ def test_screw_symmetry_on_a_whole_deep_start(rh):
     assert _check_screw(rh, st, math.radians(-37.5)) == "same"
 
 
-SCREW_GEO = replace(GEO, countersink=0.0)
-"""The M8 pair without a countersink: only the top run-out breaks the screw symmetry."""
+def _check_screw_inner(s, st: Start, theta: float) -> str:
+    """:func:`_check_screw` of a bolt-segment start, ``"entry"`` also when a contact of either
+    run lies within ``P/8`` of the nut's ends (the run-out or the countersink: not helical).
+    """
+    geo = s.geo
+    pair = (
+        analyse_start(s, st, MU, MASS, PUSH),
+        analyse_start(s, _screwed_deep(st, theta, geo), MU, MASS, PUSH),
+    )
+    lo, hi = -geo.height + geo.pitch / 8, geo.countersink_depth - geo.pitch / 8
+    if not all(lo < c.point[2] < hi for a in pair for c in a.contacts):
+        return "entry"
+    return _check_screw(s, st, theta, pair)
+
+
+SCREW_TIES = 2
+"""Flank-only screw pairs of the 50 that may end at another pose of the same state (a
+near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 0."""
 
 
 @pytest.mark.slow
-def test_screw_symmetry_on_50_random_starts():
-    """50 random deep starts (screw angles multiples of the 0.5° mesh step): every one whose
-    contacts all lie on helical flanks reaches the same state; at least 10 of 50 reach the
-    screwed pose and contacts, at most 2 diverge in a near-tie; the starts touching the
-    top run-out are counted separately.
+def test_screw_symmetry_on_50_random_starts(half):
+    """Screw symmetry on 50 flank-only pairs: random starts of the 2 mm bolt segment 3 to 4
+    leads deep (:func:`_inner_start`), each against its screw image by a random angle in
+    ``[-180°, 180°)`` that is a multiple of the 0.5° mesh step (the image is the same pair
+    of meshes, turned).  Starts are drawn until 50 pairs have every contact, in both runs,
+    on the helical thread clear of the nut's ends; the others (run-out or countersink) are
+    counted separately and not checked.  Every checked pair reaches the same state, with
+    the same force verdict (asserted in :func:`_check_screw`).  The final pose and contacts
+    are the screw image on all but at most ``SCREW_TIES`` pairs: a pair may end at another
+    pose of the same state when two candidate contacts tie within the bisection tolerance
+    (a crest edge lying along a flank in the play, whose gap is flat along the helix to
+    ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
+    (docs/design.md §33).  Measured (seed 17, default search): 50 same, 0 diverged, 0 starts
+    touching the nut's ends, 97 s; the allowance of 2 is for that tie, which the seed's
+    draws do not hit but other draws may.
     """
-    s = searcher_for(SCREW_GEO, 0.5)
-    rng = np.random.default_rng(16)
+    rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
-    half = {"same": 0, "diverged": 0, "entry": 0}
-    clear = 0
-    while clear < 50:
-        st = _deep_start(rng, SCREW_GEO)
+    while count["same"] + count["diverged"] < 50:
+        st = _inner_start(rng, HALF_GEO)
         theta = math.radians(0.5 * int(rng.integers(-360, 360)))
         try:
-            result = _check_screw(s, st, theta)
+            count[_check_screw_inner(half, st, theta)] += 1
         except InputError:  # the tilted bolt overlaps the nut at its starting depth
             continue
-        clear += 1
-        count[result] += 1
-        if result != "entry" and sum(half.values()) < 10:  # the half turn on whole starts
-            half[_check_screw(s, st, -math.pi)] += 1
-    print(f"screw symmetry on 50 deep starts: {count}; half turn: {half}")
-    # measured (seed 16): 11 same, 0 diverged, 39 touching the run-out; half turn: 1
-    # flank-only pair, diverged (same state, final tilt 2e-4 rad apart), 9 run-out
-    assert count["same"] >= 10 and count["diverged"] <= 2
-    assert sum(half.values()) == 10  # every flank-only pair reached the same state
+    print(f"screw symmetry on 50 flank-only pairs: {count}")
+    assert count["diverged"] <= SCREW_TIES
 
 
 def test_mirror_relation_right_to_left_hand(rh):
