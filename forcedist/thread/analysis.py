@@ -28,12 +28,13 @@ import numpy as np
 
 from ..wrench import DEFAULT_GRAVITY
 from . import forces as fv
-from .contact import Pose, ThreadContact, Turn, start_rotation
+from .contact import Pose, ThreadContact, Turn, _gradient, start_rotation
 from .geometry import HELICAL, ThreadGeometry
 from .queries import PHI_MAX
 from .refine import LINE_TOL, line_direction, refine
 from .rolling import DEPTH_TOL, MAX_MERGES
 from .search import Searcher
+from .valleys import LINE_VALLEY
 
 STATES = (
     "stable_three_point",
@@ -379,6 +380,15 @@ def _rolling_search(
                 searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
             )
             return _set(res, False, (c1.point, axis))
+        line = _line_pivot(searcher, pose, pivots)
+        if line is not None:  # a point and a line: three contacts, or a turn about the line
+            out = _line_step(
+                searcher, start, pose, pivots, line, history, path, F, mu, path_points, count
+            )
+            if isinstance(out, StartAnalysis):
+                return out
+            pose, pivots = out
+            continue
         sense = axis
 
         def axis3(
@@ -425,6 +435,128 @@ def _rolling_search(
     return _set(res, restoring, axis3(end, turn.pivots))
 
 
+def _line_pivot(
+    searcher: Searcher, pose: Pose, pivots: list[np.ndarray]
+) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The first pivot whose valley is a near-line contact: ``(index, end a, end b)``.
+
+    A valley within ``DISTINCT`` of its bottom over at least ``LINE_VALLEY · P`` of helix
+    (:meth:`~.valleys.Valleys.valley_extent`) does not fix its contact's place along it,
+    so an axis through one point of it is ill-defined (docs/design.md §33).
+    """
+    for j, p in enumerate(pivots):
+        a, b, length = searcher.valley_extent(pose, p)
+        if length >= LINE_VALLEY * searcher.geo.pitch:
+            return j, a, b
+    return None
+
+
+def _end_contact(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact:
+    """One end ``x`` (world, on the bolt surface) of a line contact, as a ``line`` contact.
+
+    The point stays at the end (a refinement would slide it to the valley's bottom); the
+    normal is the nut's gap gradient there, into the bolt; the features are the valley's.
+    """
+    geo = searcher.geo
+    c = refine(geo, pose, x)
+    normal, scale = _gradient(geo.nut_gap, x)
+    depth = -float(geo.nut_gap(x)) / max(scale, 1e-300)
+    return ThreadContact(x, normal, "line", c.bolt_feature, c.nut_feature, depth, x, normal)
+
+
+def _line_axis(
+    searcher: Searcher, at: Pose, point: np.ndarray, F: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The chord of the line contact's valley through ``point``, turned the way the load is."""
+    a, b, _ = searcher.valley_extent(at, point)
+    u = b - a
+    norm = float(np.linalg.norm(u))
+    if norm <= 1e-9:  # the valley has shrunk to a point: its helix tangent
+        geo = searcher.geo
+        th, z = searcher.bolt_params(at, point)[0]
+        t_b = np.array([-math.sin(th), math.cos(th), geo.hand * geo.lead / (2 * math.pi)])
+        u, norm = at.R @ (t_b * float(geo.bolt_radius(np.asarray(th), np.asarray(z)))), 1.0
+        norm = float(np.linalg.norm(u))
+    u = u / norm
+    if float(u @ np.cross(at.apply(searcher.geo.mass_centre) - a, F)) < 0.0:
+        u = -u
+    return a, u
+
+
+def _line_step(
+    searcher: Searcher,
+    start: Start,
+    pose: Pose,
+    pivots: list[np.ndarray],
+    line: tuple[int, np.ndarray, np.ndarray],
+    history: list[Stage],
+    path: list[np.ndarray],
+    F: np.ndarray,
+    mu: float,
+    path_points: int,
+    count: list[int],
+) -> StartAnalysis | tuple[Pose, list[np.ndarray]]:
+    """Step 3 when a pivot is a near-line contact (:func:`_line_pivot`).
+
+    The line is held at the two ends of its valley, so with the point contact the bolt
+    has three.  The natural two-contact motion of a line is the turn about its own chord,
+    in the sense the load turns the bolt.  If that turn would press the point contact into
+    the nut, the three contacts hold the bolt: a stable three-point state (the force view
+    decides on the ends and the point).  Otherwise the point lifts and the bolt turns about
+    the line (its pivot rolling, the axis its valley's chord at each pose) until a third
+    contact (stable three-point on the ends and it), the centre of mass's lowest point
+    (quasi-stable on the two ends) or the limit (unstable).  Returns the analysis, or
+    ``(pose, pivots)`` to go on with when the turn merged (docs/design.md §33).
+    """
+    geo = searcher.geo
+    com_b = geo.mass_centre
+    j, a, b = line
+    p = pivots[1 - j]
+    cp = refine(geo, pose, p)
+    centre, u = _line_axis(searcher, pose, pivots[j], F)
+    ends = [_end_contact(searcher, pose, x) for x in (a, b)]
+    if float(np.cross(u, cp.point - centre) @ cp.normal) < 0.0:  # the point blocks the turn
+        contacts = [cp, *ends]
+        history.append(Stage("stable_three_point", contacts, pose.apply(com_b)))
+        res = _checked_finish(
+            searcher, start, "stable_three_point", contacts, pose, history, path, F, mu, lines=1
+        )
+        return _set(res, None, (centre, u))
+
+    def axis_line(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        return _line_axis(searcher, at, piv[0], F)
+
+    def com_stop(at: Pose, c: np.ndarray, axis: np.ndarray) -> float:
+        return _com_min_angle(at.apply(com_b), c, axis)
+
+    def com_height(at: Pose) -> float:
+        return float(at.apply(com_b)[2])
+
+    turn = searcher.roll_until_contact(pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height)
+    path.extend(_com_path(turn.poses, com_b, path_points))
+    if turn.end == "failed":
+        return _failed(start, turn, history, path, "step 3 (line)")
+    if turn.end == "merged":
+        count[0] += 1
+        if count[0] > MAX_MERGES:
+            return _failed(start, _too_many(turn), history, path, "step 3 (line)")
+        return turn.pose, turn.pivots
+    end = turn.pose
+    a, b, _ = searcher.valley_extent(end, turn.pivots[0])
+    ends = [_end_contact(searcher, end, x) for x in (a, b)]
+    centre, u = _line_axis(searcher, end, turn.pivots[0], F)
+    if turn.point is not None:
+        contacts = [*ends, refine(geo, end, turn.point)]
+        state, restoring = "stable_three_point", None
+    else:
+        contacts = ends
+        restoring = turn.end == "stop"
+        state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+    history.append(Stage(state, contacts, end.apply(com_b), turn.angle))
+    res = _checked_finish(searcher, start, state, contacts, end, history, path, F, mu, lines=1)
+    return _set(res, restoring, (centre, u))
+
+
 def _too_many(turn: Turn) -> Turn:
     """The refusal of a search whose pivots kept merging."""
     why = f"the pivots merged more than {MAX_MERGES} times"
@@ -450,17 +582,19 @@ def _checked_finish(
     path: list[np.ndarray],
     F: np.ndarray,
     mu: float,
+    lines: int = 0,
 ) -> StartAnalysis:
     """:func:`_finish` after the hard check of the rolling search.
 
     Every contact's depth of intersection and the least exact gap of all test points must
     lie within ``DEPTH_TOL · P``, and the contacts must be distinct (no two in one valley,
-    :meth:`~.search.Searcher.merged`); otherwise the start is refused (``search_failed``).
+    :meth:`~.search.Searcher.merged`, except the two ends of each of the ``lines`` line
+    contacts); otherwise the start is refused (``search_failed``).
     """
     tol = DEPTH_TOL * searcher.geo.pitch
     worst = max((c.depth for c in contacts), default=0.0)
     least = searcher.min_gap(pose, [])[0]
-    distinct = len(searcher.merged(pose, [c.point for c in contacts]))
+    distinct = len(searcher.merged(pose, [c.point for c in contacts])) + lines
     if worst > tol or least < -tol or distinct < len(contacts):
         why = (
             f"refused: contact depth {worst:.3g} m / least test-point gap {least:.3g} m "

@@ -32,6 +32,11 @@ VALLEY_ITER = 60
 """Most kink-valley steps of one polished minimum search."""
 BASIN_CHUNKS = 8
 """Chunks of 32 test points examined past the touching ones (:meth:`Searcher.touching`)."""
+LINE_VALLEY = 1.0 / 8.0
+"""Arc length [pitches] of a contact's valley along the helix, within :data:`DISTINCT` of
+its bottom, from which the contact is a line (:meth:`Valleys.valley_extent`)."""
+LINE_STEP = 1.0 / 256.0
+"""Arc step [pitches] of the samples of :meth:`Valleys.valley_extent`."""
 
 
 class Valleys(ThreadQueries):
@@ -161,6 +166,47 @@ class Valleys(ThreadQueries):
             b = self.bolt_params(pose, p)[0]
             out &= self.barrier(pose, a, b) >= DISTINCT
         return out
+
+    def valley_extent(self, pose: Pose, point: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """The ends (world) and arc length [m] of a contact's valley along the helix.
+
+        From the bolt parameters of the contact ``point`` the exact gap
+        (:meth:`surface_gap`) is sampled along the bolt's helix every
+        ``LINE_STEP · P`` of arc, up to half a turn each way; the valley is the run of
+        samples about the contact whose gap stays within :data:`DISTINCT` of the least one
+        in it (the same ``δ`` that makes two minima one contact).  Its ends are the bolt
+        surface points at the run's ends.  A valley at least ``LINE_VALLEY · P`` long is a
+        near-line contact: the contact's place along it is not fixed by the geometry to
+        within ``δ`` (docs/design.md §33).
+        """
+        geo = self.geo
+        th0, z0 = (float(v) for v in self.bolt_params(pose, point)[0])
+        r = max(float(geo.bolt_radius(np.asarray(th0), np.asarray(z0))), 1e-4)
+        slope = geo.hand * geo.lead / (2 * math.pi)  # dz/dθ along the helix
+        dth = LINE_STEP * geo.pitch / math.hypot(r, slope)
+        n = math.ceil(math.pi / dth)
+        j = np.arange(-n, n + 1)
+        th = th0 + j * dth
+        g = self.surface_gap(pose, th, z0 + slope * j * dth)
+        m = n  # the sampled bottom: downhill from the contact
+        while True:
+            k = min((m - 1, m + 1), key=lambda q: float(g[q]) if 0 <= q <= 2 * n else math.inf)
+            if not (0 <= k <= 2 * n and g[k] < g[m]):
+                break
+            m = k
+        inside = g <= float(g[m]) + DISTINCT
+        lo = hi = m
+        while lo > 0 and inside[lo - 1]:
+            lo -= 1
+        while hi < 2 * n and inside[hi + 1]:
+            hi += 1
+        ends = [
+            pose.apply(
+                geo.bolt_point(float(th[k]), min(max(z0 + slope * (k - n) * dth, 0.0), geo.length))
+            )
+            for k in (lo, hi)
+        ]
+        return ends[0], ends[1], (hi - lo) * dth * math.hypot(r, slope)
 
     def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
         """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
