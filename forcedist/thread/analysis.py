@@ -344,6 +344,7 @@ def _rolling_search(
         return float(at.apply(com_b)[2])
 
     pivots, merges = [c1.point], 0
+    seed_turn = False  # the next step 3 is the seed's turn about two points (no line rule)
     while True:
         if len(pivots) == 1:
             turn = searcher.roll_until_contact(pose, pivots, axis2, PHI_MAX)
@@ -380,15 +381,16 @@ def _rolling_search(
                 searcher, start, "unstable_two_point", [c1, c2], pose, history, path, F, mu
             )
             return _set(res, False, (c1.point, axis))
-        line = _line_pivot(searcher, pose, pivots)
+        line = None if seed_turn else _line_pivot(searcher, pose, pivots)
         if line is not None:  # a point and a line: three contacts, or a turn about the line
             out = _line_step(
                 searcher, start, pose, pivots, line, history, path, F, mu, path_points, count
             )
             if isinstance(out, StartAnalysis):
                 return out
-            pose, pivots = out
+            pose, pivots, seed_turn = out
             continue
+        seed_turn = False
         sense = axis
 
         def axis3(
@@ -451,6 +453,27 @@ def _line_pivot(
     return None
 
 
+def _tipping_edges(
+    contacts: list[ThreadContact], com: np.ndarray, F: np.ndarray
+) -> list[tuple[float, tuple[int, int]]]:
+    """The edges of a three-contact triangle about which the load turns the bolt freely.
+
+    For each edge ``(i, k)`` the bolt turned about it in the sense of the load's moment
+    ``M`` about it moves the third contact ``m`` at ``ω × (x_m - x_i)``; when that leaves
+    the nut (along ``n_m``, into the bolt) the edge is returned as ``(M, (i, k))``.
+    """
+    out = []
+    for i, k, m in ((1, 2, 0), (0, 1, 2), (0, 2, 1)):
+        e = contacts[k].point - contacts[i].point
+        e = e / max(float(np.linalg.norm(e)), 1e-300)
+        moment = float(e @ np.cross(com - contacts[i].point, F))
+        if moment < 0.0:
+            e, moment = -e, -moment
+        if float(np.cross(e, contacts[m].point - contacts[i].point) @ contacts[m].normal) > 0.0:
+            out.append((moment, (i, k)))
+    return out
+
+
 def _end_contact(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact:
     """One end ``x`` (world, on the bolt surface) of a line contact, as a ``line`` contact.
 
@@ -495,18 +518,20 @@ def _line_step(
     mu: float,
     path_points: int,
     count: list[int],
-) -> StartAnalysis | tuple[Pose, list[np.ndarray]]:
+) -> StartAnalysis | tuple[Pose, list[np.ndarray], bool]:
     """Step 3 when a pivot is a near-line contact (:func:`_line_pivot`).
 
     The line is held at the two ends of its valley, so with the point contact the bolt
-    has three.  The natural two-contact motion of a line is the turn about its own chord,
-    in the sense the load turns the bolt.  If that turn would press the point contact into
-    the nut, the three contacts hold the bolt: a stable three-point state (the force view
-    decides on the ends and the point).  Otherwise the point lifts and the bolt turns about
-    the line (its pivot rolling, the axis its valley's chord at each pose) until a third
+    has three.  If the load turns the bolt about no edge of their triangle
+    (:func:`_tipping_edges`), the three hold it: a stable three-point state (the force view
+    decides on the point and the ends).  If it turns the bolt over the point and one end,
+    the seed's step 3 goes on about those two (``(pose, pivots, True)``: without this rule
+    on that turn).  If it turns it about the line's own chord (the natural two-contact
+    motion of a line), the point lifts and the bolt turns about the line (its pivot
+    rolling, the axis its valley's chord at each pose, in the load's sense) until a third
     contact (stable three-point on the ends and it), the centre of mass's lowest point
-    (quasi-stable on the two ends) or the limit (unstable).  Returns the analysis, or
-    ``(pose, pivots)`` to go on with when the turn merged (docs/design.md §33).
+    (quasi-stable on the two ends) or the limit (unstable); a merged turn returns
+    ``(pose, pivots, False)`` to go on with (docs/design.md §33).
     """
     geo = searcher.geo
     com_b = geo.mass_centre
@@ -515,13 +540,17 @@ def _line_step(
     cp = refine(geo, pose, p)
     centre, u = _line_axis(searcher, pose, pivots[j], F)
     ends = [_end_contact(searcher, pose, x) for x in (a, b)]
-    if float(np.cross(u, cp.point - centre) @ cp.normal) < 0.0:  # the point blocks the turn
-        contacts = [cp, *ends]
-        history.append(Stage("stable_three_point", contacts, pose.apply(com_b)))
+    support = [cp, *ends]
+    tips = _tipping_edges(support, pose.apply(com_b), F)
+    if not tips:  # no edge of the three contacts' triangle lets the load turn the bolt
+        history.append(Stage("stable_three_point", support, pose.apply(com_b)))
         res = _checked_finish(
-            searcher, start, "stable_three_point", contacts, pose, history, path, F, mu, lines=1
+            searcher, start, "stable_three_point", support, pose, history, path, F, mu, lines=1
         )
         return _set(res, None, (centre, u))
+    edge = max(tips)[1]
+    if edge != (1, 2):  # over the point and one end: the seed's turn about the two pivots
+        return pose, pivots, True
 
     def axis_line(at: Pose, piv: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         return _line_axis(searcher, at, piv[0], F)
@@ -532,7 +561,9 @@ def _line_step(
     def com_height(at: Pose) -> float:
         return float(at.apply(com_b)[2])
 
-    turn = searcher.roll_until_contact(pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height)
+    turn = searcher.roll_until_contact(
+        pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height, leaving=[p]
+    )
     path.extend(_com_path(turn.poses, com_b, path_points))
     if turn.end == "failed":
         return _failed(start, turn, history, path, "step 3 (line)")
@@ -540,7 +571,7 @@ def _line_step(
         count[0] += 1
         if count[0] > MAX_MERGES:
             return _failed(start, _too_many(turn), history, path, "step 3 (line)")
-        return turn.pose, turn.pivots
+        return turn.pose, turn.pivots, False
     end = turn.pose
     a, b, _ = searcher.valley_extent(end, turn.pivots[0])
     ends = [_end_contact(searcher, end, x) for x in (a, b)]

@@ -14,7 +14,7 @@ import numpy as np
 
 from .contact import Pose, Turn, _gradient, _twisted
 from .queries import ANGLE_TOL
-from .valleys import Valleys, _depth_b, _depth_n
+from .valleys import DISTINCT, Valleys, _depth_b, _depth_n
 
 ROLL_TOL = 1e-9
 """A rolled pivot's exact gap [m] is closed to within this (:meth:`Searcher.roll`)."""
@@ -311,6 +311,7 @@ class Rolling(Valleys):
         limit: float,
         stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
         height_of: Callable[[Pose], float] | None = None,
+        leaving: list[np.ndarray] | None = None,
     ) -> Turn:
         """Turn the bolt about its rolling pivots until a new contact appears.
 
@@ -330,6 +331,9 @@ class Rolling(Valleys):
         first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
         the contacts of the end pose merge, the rotation ends ``"merged"`` with the distinct
         pivots left (docs/design.md §33).
+
+        ``leaving``: contacts at ``pose`` (world) that the turn lifts off; the valley of each
+        is no new contact while the gap at its bolt point stays within :data:`DISTINCT`.
         """
         geo = self.geo
         pose, pivots, ok = self.roll(pose, pivots)
@@ -355,10 +359,14 @@ class Rolling(Valleys):
                 phi=phi, c=c, sub=self.candidates(at, rb * window + slack, rn * window + slack)
             )
 
+        lifted = [pose.inverse(x) for x in leaving or []]
+
         def test(phi: float, at: Pose, piv: list[np.ndarray]) -> tuple[float, np.ndarray | None]:
             if phi - ref["phi"] > window or np.linalg.norm(at.apply(cb) - ref["c"]) > slack:
                 recull(phi, at)
-            return self.touching(at, piv, ref["sub"])
+            near = [at.apply(x) for x in lifted]
+            near = [x for x in near if float(geo.nut_gap(x)) <= DISTINCT]
+            return self.touching(at, [*piv, *near], ref["sub"])
 
         def advance(state: tuple, step: float) -> tuple | None:
             """The state turned by ``step`` and rolled, or ``None`` (the roll failed)."""
