@@ -545,7 +545,16 @@ def _line_step(
     if not tips:  # no edge of the three contacts' triangle lets the load turn the bolt
         history.append(Stage("stable_three_point", support, pose.apply(com_b)))
         res = _checked_finish(
-            searcher, start, "stable_three_point", support, pose, history, path, F, mu, lines=1
+            searcher,
+            start,
+            "stable_three_point",
+            support,
+            pose,
+            history,
+            path,
+            F,
+            mu,
+            valleys=[cp.point, pivots[j]],
         )
         return _set(res, None, (centre, u))
     edge = max(tips)[1]
@@ -576,15 +585,19 @@ def _line_step(
     a, b, _ = searcher.valley_extent(end, turn.pivots[0])
     ends = [_end_contact(searcher, end, x) for x in (a, b)]
     centre, u = _line_axis(searcher, end, turn.pivots[0], F)
+    valleys = [turn.pivots[0]]
     if turn.point is not None:
         contacts = [*ends, refine(geo, end, turn.point)]
         state, restoring = "stable_three_point", None
+        valleys.append(turn.point)
     else:
         contacts = ends
         restoring = turn.end == "stop"
         state = "quasi_stable_two_point" if restoring else "unstable_two_point"
     history.append(Stage(state, contacts, end.apply(com_b), turn.angle))
-    res = _checked_finish(searcher, start, state, contacts, end, history, path, F, mu, lines=1)
+    res = _checked_finish(
+        searcher, start, state, contacts, end, history, path, F, mu, valleys=valleys
+    )
     return _set(res, restoring, (centre, u))
 
 
@@ -613,19 +626,21 @@ def _checked_finish(
     path: list[np.ndarray],
     F: np.ndarray,
     mu: float,
-    lines: int = 0,
+    valleys: list[np.ndarray] | None = None,
 ) -> StartAnalysis:
     """:func:`_finish` after the hard check of the rolling search.
 
     Every contact's depth of intersection and the least exact gap of all test points must
     lie within ``DEPTH_TOL · P``, and the contacts must be distinct (no two in one valley,
-    :meth:`~.search.Searcher.merged`, except the two ends of each of the ``lines`` line
-    contacts); otherwise the start is refused (``search_failed``).
+    :meth:`~.search.Searcher.merged`; ``valleys``: one point of each contact's valley
+    instead of the contacts' points, where a line contact's two ends share one);
+    otherwise the start is refused (``search_failed``).
     """
     tol = DEPTH_TOL * searcher.geo.pitch
     worst = max((c.depth for c in contacts), default=0.0)
     least = searcher.min_gap(pose, [])[0]
-    distinct = len(searcher.merged(pose, [c.point for c in contacts])) + lines
+    points = [c.point for c in contacts] if valleys is None else valleys
+    distinct = len(searcher.merged(pose, points)) + len(contacts) - len(points)
     if worst > tol or least < -tol or distinct < len(contacts):
         why = (
             f"refused: contact depth {worst:.3g} m / least test-point gap {least:.3g} m "
