@@ -989,6 +989,47 @@ def test_merged_pivots_are_one_contact(rh):
     assert len(kept) == 2 and kept[0] is a and kept[1] is up
 
 
+def test_valley_extent_tells_line_contacts_from_point_contacts(rh):
+    """``Searcher.valley_extent``: on the coaxial flanks (a line contact) the valley runs the
+    whole half turn each way within ``DISTINCT``; the tilted three-point file's chamfer
+    contact is a point (its valley far shorter than ``LINE_VALLEY · P``).
+    """
+    from forcedist.thread.valleys import LINE_STEP, LINE_VALLEY
+
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(GEO.lead, 2 * GEO.lead, 4001)  # a half lead clear of the tip
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a, b, length = rh.valley_extent(pose, pose.apply(GEO.bolt_point(0.0, z0)))
+    r = float(GEO.bolt_radius(np.asarray(0.0), np.asarray(z0)))
+    arc = 2 * math.pi * math.hypot(r, GEO.lead / (2 * math.pi))  # a whole turn of helix
+    assert length == pytest.approx(arc, abs=2 * LINE_STEP * GEO.pitch)
+    assert b[2] - a[2] == pytest.approx(GEO.lead, rel=1e-2)  # the ends a turn apart
+    p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
+    first = analyse_start(rh, p.start, p.mu, p.mass, p.push, stop="one_point")
+    c = first.contacts[0]
+    assert rh.valley_extent(first.pose, c.point)[2] < LINE_VALLEY * GEO.pitch / 4
+
+
+def test_three_contacts_tip_over_the_edge_the_load_lies_beyond():
+    """``_tipping_edges`` on a flat triangle under a downward load (normals up, into the
+    bolt): a centre of mass above the triangle tips over no edge; one beyond an edge tips
+    over that edge only, with the load's moment about it.
+    """
+    from forcedist.thread.analysis import _tipping_edges
+    from forcedist.thread.contact import ThreadContact
+
+    up = np.array([0.0, 0.0, 1.0])
+    pts = [np.array(v, dtype=float) for v in ([0, 0, 0], [1, 0, 0], [0, 1, 0])]
+    cs = [ThreadContact(x, up, "face", "b", "n", 0.0, x, up) for x in pts]
+    F = np.array([0.0, 0.0, -2.0])
+    assert _tipping_edges(cs, np.array([0.2, 0.2, 1.0]), F) == []
+    tips = _tipping_edges(cs, np.array([0.8, 0.8, 1.0]), F)  # beyond the edge (1, 2)
+    assert [e for _, e in tips] == [(1, 2)]
+    # moment about the edge from (1,0,0) to (0,1,0): |F| times the distance 0.6/√2 beyond it
+    assert tips[0][0] == pytest.approx(2.0 * 0.6 / math.sqrt(2))
+    assert [e for _, e in _tipping_edges(cs, np.array([-0.3, 0.2, 1.0]), F)] == [(0, 2)]
+
+
 def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
     """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
     on the rolled path (a quasi-stable two-point state, distinct contacts within
