@@ -12,13 +12,11 @@
    the rotation circle has a closed-form minimum).
 
 By default (``pivot="fixed"``) a new contact lies farther than ``EXCLUDE · P`` from fixed
-pivots (:meth:`Searcher.min_gap`: mesh vertices against the other exact solid, bisected in
-the angle; ``driver="mesh"`` lets coal's distance advance first).  With ``pivot="roll"``
-the pivots roll, merge when their valleys do, and a new contact is a distinct local
-minimum of the exact gap (:meth:`Searcher.roll_until_contact`), and a contact whose
-valley is flat along the helix is a line held at its valley's ends
-(:meth:`Searcher.valley_extent`).  Every contact is then refined on the exact surfaces
-(:func:`~.refine.refine`).
+pivots (:meth:`Searcher.min_gap`; ``driver="mesh"`` lets coal's distance advance first).
+With ``pivot="roll"`` the pivots roll, merge when their valleys do, a new contact is a
+distinct local minimum of the exact gap (:meth:`Searcher.roll_until_contact`), and a
+valley flat along the helix is a line held at its ends (:meth:`Searcher.valley_extent`).
+Contacts are refined on the exact surfaces (:func:`~.refine.refine`).
 """
 
 from __future__ import annotations
