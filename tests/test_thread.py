@@ -966,7 +966,11 @@ def _distinct_or_refused(searcher, a) -> None:
         return
     tol = DEPTH_TOL * searcher.geo.pitch
     points = [c.point for c in a.contacts]
-    assert len(searcher.merged(a.pose, points)) == len(points), a.start
+    # a line contact is its valley's two ends, listed together: they share one valley
+    kinds = [c.kind for c in a.contacts]
+    assert kinds.count("line") % 2 == 0
+    lines = kinds.count("line") // 2
+    assert len(searcher.merged(a.pose, points)) >= len(points) - lines, a.start
     assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
     for i, p in enumerate(points):
         for q in points[i + 1 :]:
