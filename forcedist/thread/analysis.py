@@ -32,7 +32,7 @@ from .contact import Pose, ThreadContact, Turn, _gradient, start_rotation
 from .geometry import HELICAL, ThreadGeometry
 from .queries import PHI_MAX
 from .refine import LINE_TOL, line_direction, refine
-from .rolling import DEPTH_TOL, MAX_MERGES
+from .rolling import CLOSE_EXTRA, DEPTH_TOL, MAX_MERGES
 from .search import Searcher
 from .valleys import LINE_VALLEY
 
@@ -400,7 +400,9 @@ def _rolling_search(
             a = a / float(np.linalg.norm(a))
             return piv[0], (a if float(a @ sense) >= 0.0 else -a)
 
-        turn = searcher.roll_until_contact(pose, pivots, axis3, PHI_MAX, com_stop, com_height)
+        turn = searcher.roll_until_contact(
+            pose, pivots, axis3, PHI_MAX, com_stop, com_height, extra=CLOSE_EXTRA
+        )
         path.extend(_com_path(turn.poses, com_b, path_points))
         if turn.end == "failed":
             return _failed(start, turn, history, path, "step 3")
@@ -416,13 +418,12 @@ def _rolling_search(
             continue
         break
     if turn.point is not None:
-        pose3 = turn.pose
-        c1, c2 = (refine(geo, pose3, p) for p in turn.pivots)
-        c3 = refine(geo, pose3, turn.point)
+        pose3 = turn.pose  # three contacts, or more when the close met others
+        met = [refine(geo, pose3, p) for p in [*turn.pivots, turn.point]]
         com3 = pose3.apply(com_b)
-        history.append(Stage("stable_three_point", [c1, c2, c3], com3, turn.angle))
+        history.append(Stage("stable_three_point", met, com3, turn.angle))
         res = _checked_finish(
-            searcher, start, "stable_three_point", [c1, c2, c3], pose3, history, path, F, mu
+            searcher, start, "stable_three_point", met, pose3, history, path, F, mu
         )
         return _set(res, None, axis3(pose3, turn.pivots))
     end = turn.pose
@@ -571,7 +572,7 @@ def _line_step(
         return float(at.apply(com_b)[2])
 
     turn = searcher.roll_until_contact(
-        pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height, leaving=[p]
+        pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height, [p], CLOSE_EXTRA
     )
     path.extend(_com_path(turn.poses, com_b, path_points))
     if turn.end == "failed":
@@ -586,10 +587,11 @@ def _line_step(
     ends = [_end_contact(searcher, end, x) for x in (a, b)]
     centre, u = _line_axis(searcher, end, turn.pivots[0], F)
     valleys = [turn.pivots[0]]
-    if turn.point is not None:
-        contacts = [*ends, refine(geo, end, turn.point)]
+    if turn.point is not None:  # the third contact, and any the close met
+        others = [*turn.pivots[1:], turn.point]
+        contacts = [*ends, *(refine(geo, end, x) for x in others)]
         state, restoring = "stable_three_point", None
-        valleys.append(turn.point)
+        valleys += others
     else:
         contacts = ends
         restoring = turn.end == "stop"

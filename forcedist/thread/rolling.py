@@ -39,6 +39,9 @@ SIDE_SWITCHES = 3
 """Most side changes of one pivot in one :meth:`Searcher.roll`."""
 SIDE_EDGE_TOL = 1e-8
 """Distance [m] from a kink of a solid's surface within which a pivot lies on its edge."""
+CLOSE_EXTRA = 2
+"""Most contacts met by the close of step 3's new contact that are added (each closed with
+the others; ``extra`` of :meth:`Rolling.roll_until_contact`)."""
 FD_AFTER = 3
 """Failed halvings in a row after which :meth:`Searcher.roll` takes its slopes by differences."""
 FD_STEP = 1e-8
@@ -312,6 +315,7 @@ class Rolling(Valleys):
         stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
         height_of: Callable[[Pose], float] | None = None,
         leaving: list[np.ndarray] | None = None,
+        extra: int = 0,
     ) -> Turn:
         """Turn the bolt about its rolling pivots until a new contact appears.
 
@@ -334,6 +338,8 @@ class Rolling(Valleys):
 
         ``leaving``: contacts at ``pose`` (world) that the turn lifts off; the valley of each
         is no new contact while the gap at its bolt point stays within :data:`DISTINCT`.
+        ``extra``: most contacts met by the close of the new one that are added (the turn's
+        ``pivots`` then list them after the old pivots); see ``close`` below.
         """
         geo = self.geo
         pose, pivots, ok = self.roll(pose, pivots)
@@ -403,6 +409,27 @@ class Rolling(Valleys):
                 return Turn(angle, at, kept, None, "merged", poses)
             return Turn(angle, at, piv, point, end, poses)
 
+        def close(at0: Pose, piv0: list[np.ndarray]) -> tuple[Pose, list[np.ndarray]]:
+            """The contact pose closed on every pivot and the new contact (valley walk).
+
+            The close moves the bolt, and a test point outside every valley may then
+            overlap: a contact met by the close, added and closed with the others (at most
+            ``extra`` times).  If a close fails the last pose stands (the depth
+            check decides).
+            """
+            at, piv, ok = self.roll(at0, piv0, ref["sub"], polish=True)
+            if not ok:
+                return at0, piv0
+            for _ in range(extra):
+                g_new, met = self.touching(at, piv, None)
+                if met is None or g_new >= -ROLL_TOL:
+                    break
+                at1, piv1, ok = self.roll(at, [*piv, met], None, polish=True)
+                if not ok:
+                    break
+                at, piv = at1, piv1
+            return at, piv
+
         def settle(state: tuple) -> tuple[Pose, list[np.ndarray]]:
             """The end pose with its pivots closed on the valley walk (or as it was)."""
             at, piv, ok = self.roll(state[0], state[1], ref["sub"], polish=True)
@@ -414,9 +441,7 @@ class Rolling(Valleys):
         poses = [pose]
         g, point = test(phi, pose, pivots)
         if point is not None:
-            at, piv, ok = self.roll(pose, [*pivots, point], ref["sub"], polish=True)
-            if not ok:
-                at, piv = pose, [*pivots, point]
+            at, piv = close(pose, [*pivots, point])
             poses[:] = [at]
             return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
         ceiling = math.inf  # the increment that last had to be halved for the height
@@ -460,9 +485,7 @@ class Rolling(Valleys):
                         lo = mid
                 # the vertex test sees the new valley late: close it with the pivots
                 # (if that fails the bisected pose stands; the depth check decides)
-                at, piv, ok = self.roll(hit[0][0], [*hit[0][1], hit[1]], ref["sub"], polish=True)
-                if not ok:
-                    at, piv = hit[0][0], [*hit[0][1], hit[1]]
+                at, piv = close(hit[0][0], [*hit[0][1], hit[1]])
                 poses.append(at)
                 return end_turn(phi + hi, at, piv[:-1], piv[-1], "contact")
             state, phi, g = trial, phi + step, g_t
