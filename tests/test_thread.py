@@ -1053,8 +1053,8 @@ def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
     monkeypatch.setattr(
         Searcher,
         "roll_until_contact",
-        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None: turn(
-            self, pose, pivots, axis_of, limit, stop_of
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None, **kw: turn(
+            self, pose, pivots, axis_of, limit, stop_of, **kw
         ),
     )
     a = analyse_start(rolling, st, MU, MASS, PUSH)
