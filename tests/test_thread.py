@@ -22,7 +22,7 @@ from forcedist.cones import ConeSpec, in_dual_cone
 from forcedist.errors import InputError
 from forcedist.layout import Layout
 from forcedist.thread import forces as fv
-from forcedist.thread.analysis import Start, _com_min_angle, analyse_start, load_of
+from forcedist.thread.analysis import analyse_start
 from forcedist.thread.contact import Pose
 from forcedist.thread.edges import crease_curve, edge_offsets, normal_separation, position_tolerance
 from forcedist.thread.geometry import HELICAL, ThreadGeometry
@@ -36,6 +36,7 @@ from forcedist.thread.iso import (
 )
 from forcedist.thread.mesh import chordal_deviation, mesh_length, nut_outer_radius
 from forcedist.thread.refine import refine
+from forcedist.thread.states import Start, _com_min_angle, load_of
 from forcedist.thread.sweep import searcher_for, summarise
 
 MU, MASS, PUSH = 0.3, 0.005, 2.0
@@ -361,7 +362,7 @@ def test_mesh_driven_rotations_agree_with_exact_driven(fixed, exact):
     and contacts; where coal's meshes touch, the exact least gap outside the pivot is within
     twice the meshes' chordal bound, and coal's clear angle precedes the exact contact.
     """
-    from forcedist.thread.analysis import PHI_MAX
+    from forcedist.thread.queries import PHI_MAX
 
     rh = fixed
     assert rh.driver == "mesh" and exact.driver == "exact"
@@ -919,7 +920,7 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     contact within the correction cap is ``search_failed`` with its reason, in the result,
     the headline and the Solution.
     """
-    from forcedist.thread import analysis
+    from forcedist.thread import rolled
     from forcedist.thread import rolling as roll_module
     from forcedist.thread.answer import solution_of
 
@@ -927,14 +928,14 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert ok.state == "unstable_two_point" and ok.failure == ""
     assert max(c.depth for c in ok.contacts) <= roll_module.DEPTH_TOL * GEO.pitch
-    monkeypatch.setattr(analysis, "DEPTH_TOL", -1e-6)
+    monkeypatch.setattr(rolled, "DEPTH_TOL", -1e-6)
     deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert deep.state == "search_failed" and "refused" in deep.failure
     sol = solution_of(deep, p.mu, 0.0)
     assert sol.status == "solver_error" and sol.message == deep.failure
     assert sol.result.headline.startswith("search failed")
     assert sol.result.to_dict()["failure"] == deep.failure
-    monkeypatch.setattr(analysis, "DEPTH_TOL", roll_module.DEPTH_TOL)
+    monkeypatch.setattr(rolled, "DEPTH_TOL", roll_module.DEPTH_TOL)
     monkeypatch.setattr(roll_module, "ROLL_CAP", 1e-12)
     capped = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert capped.state == "search_failed" and capped.failure.startswith("step 2")
@@ -1019,8 +1020,8 @@ def test_three_contacts_tip_over_the_edge_the_load_lies_beyond():
     bolt): a centre of mass above the triangle tips over no edge; one beyond an edge tips
     over that edge only, with the load's moment about it.
     """
-    from forcedist.thread.analysis import _tipping_edges
     from forcedist.thread.contact import ThreadContact
+    from forcedist.thread.rolled import _tipping_edges
 
     up = np.array([0.0, 0.0, 1.0])
     pts = [np.array(v, dtype=float) for v in ([0, 0, 0], [1, 0, 0], [0, 1, 0])]
@@ -1069,13 +1070,13 @@ def test_contacts_in_one_valley_are_refused(rolling):
     """The final check: a state listing one contact twice is ``search_failed``, never a
     three-point state on two identical contacts.
     """
-    from forcedist.thread import analysis
+    from forcedist.thread import rolled
 
     p = _two_point(rolling)
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     c1, c2 = ok.contacts
     F = load_of(p.mass, p.push)
-    bad = analysis._checked_finish(
+    bad = rolled._checked_finish(
         rolling, p.start, "stable_three_point", [c1, c1, c2], ok.pose, [], [], F, p.mu
     )
     assert bad.state == "search_failed" and "distinct" in bad.failure

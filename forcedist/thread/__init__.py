@@ -17,13 +17,14 @@ from ..errors import InputError
 from ..family import Family, Options
 from ..solution import Solution
 from ..text import result_lines
-from .analysis import STATES, Start, StartAnalysis, analyse_start
+from .analysis import analyse_start
 from .answer import ThreadResult, solve_thread
 from .geometry import ThreadGeometry
 from .io import thread_from_table, thread_to_table
 from .iso import ThreadSize, parse_class, parse_size
 from .keys import SCHEMA
 from .model import Sweep, ThreadProblem
+from .states import STATES, Start, StartAnalysis
 from .sweep import SweepResult, run_sweep
 
 __all__ = [

@@ -20,8 +20,9 @@ import numpy as np
 from ..contacts import PointContact
 from ..errors import SolverError
 from ..solution import Solution, Status, contact_metrics
-from .analysis import StartAnalysis, analyse_start
+from .analysis import analyse_start
 from .model import ThreadProblem
+from .states import StartAnalysis
 from .sweep import SweepResult, run_sweep, searcher_for
 
 WORDS = {

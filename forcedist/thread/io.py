@@ -24,8 +24,8 @@ from .. import _validate as v
 from ..errors import InputError
 from ..tables import header_text, require, table_header
 from . import keys
-from .analysis import Start
 from .model import Sweep, ThreadProblem
+from .states import Start
 
 
 def _table(table: Mapping[str, Any], name: str, schema) -> dict[str, Any]:

@@ -9,9 +9,10 @@ from typing import ClassVar
 
 from .. import _validate as v
 from ..errors import InputError
-from .analysis import STOPS, Start
+from .analysis import STOPS
 from .geometry import ThreadGeometry
 from .iso import parse_class, parse_size
+from .states import Start
 
 
 @dataclass(frozen=True)

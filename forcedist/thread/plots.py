@@ -13,8 +13,8 @@ import numpy as np
 
 from .._optional import optional_import
 from ..solution import Solution
-from .analysis import STATES
 from .model import ThreadProblem
+from .states import STATES
 
 with optional_import("matplotlib", "the thread figures"):
     from matplotlib.figure import Figure

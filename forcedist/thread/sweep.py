@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import STATES, Start, StartAnalysis, analyse_start
+from .analysis import analyse_start
 from .geometry import ThreadGeometry
 from .search import Searcher
+from .states import STATES, Start, StartAnalysis
 
 GOOD = ("stable_three_point", "quasi_stable_two_point", "line")
 """Final states a compliant start is designed to reach (quasi-stable only when restoring)."""
