@@ -558,15 +558,23 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
     for ca in a.contacts:  # as sets: near-simultaneous contacts may be found in either order
         image = _screw_map(ca.point, theta, geo)
         cb = min(b.contacts, key=lambda c: float(np.linalg.norm(c.point - image)))
-        # such a point may slide along its valley, but the image still touches both solids
-        assert np.linalg.norm(image - cb.point) < (1e-6 if ca.kind == "face" else geo.pitch / 8)
+        # such a point may slide along its valley, but the image still touches both solids;
+        # in a near-line valley (flat along the helix, docs/design.md §33) the geometry does
+        # not fix its place, so the image need only lie in the same valley
+        near = np.linalg.norm(image - cb.point) < (1e-6 if ca.kind == "face" else geo.pitch / 8)
+        assert near or (ca.kind != "face" and len(rh.merged(b.pose, [cb.point, image])) == 1), (
+            st,
+            theta,
+        )
         assert abs(float(geo.nut_gap(image))) < 2e-7, (st, theta)
         assert abs(float(geo.bolt_gap(b.pose.inverse(image)))) < 2e-7, (st, theta)
         assert ca.kind == cb.kind
         if ca.kind == "face":  # at a kink (an edge) the piece's name is either neighbour's
             assert (ca.bolt_feature, ca.nut_feature) == (cb.bolt_feature, cb.nut_feature)
-        # an edge's normal is a difference quotient across its kink: looser
-        assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
+        # an edge's normal is a difference quotient across its kink: looser (matched only by
+        # its valley, a contact's place and so its normal are not fixed: not compared)
+        if near:
+            assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
     assert a.force is not None and b.force is not None and a.force.held == b.force.held
     return "same"
 
