@@ -22,7 +22,9 @@ from forcedist.cones import ConeSpec, in_dual_cone
 from forcedist.errors import InputError
 from forcedist.layout import Layout
 from forcedist.thread import forces as fv
-from forcedist.thread.analysis import Start, _com_min_angle, analyse_start, load_of
+from forcedist.thread.analysis import analyse_start
+from forcedist.thread.contact import Pose
+from forcedist.thread.edges import crease_curve, edge_offsets, normal_separation, position_tolerance
 from forcedist.thread.geometry import HELICAL, ThreadGeometry
 from forcedist.thread.iso import (
     ToleranceClass,
@@ -33,14 +35,8 @@ from forcedist.thread.iso import (
     parse_tolerance,
 )
 from forcedist.thread.mesh import chordal_deviation, mesh_length, nut_outer_radius
-from forcedist.thread.search import (
-    Pose,
-    crease_curve,
-    edge_offsets,
-    normal_separation,
-    position_tolerance,
-    refine,
-)
+from forcedist.thread.refine import refine
+from forcedist.thread.states import Start, _com_min_angle, load_of
 from forcedist.thread.sweep import searcher_for, summarise
 
 MU, MASS, PUSH = 0.3, 0.005, 2.0
@@ -366,7 +362,7 @@ def test_mesh_driven_rotations_agree_with_exact_driven(fixed, exact):
     and contacts; where coal's meshes touch, the exact least gap outside the pivot is within
     twice the meshes' chordal bound, and coal's clear angle precedes the exact contact.
     """
-    from forcedist.thread.analysis import PHI_MAX
+    from forcedist.thread.queries import PHI_MAX
 
     rh = fixed
     assert rh.driver == "mesh" and exact.driver == "exact"
@@ -562,15 +558,23 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
     for ca in a.contacts:  # as sets: near-simultaneous contacts may be found in either order
         image = _screw_map(ca.point, theta, geo)
         cb = min(b.contacts, key=lambda c: float(np.linalg.norm(c.point - image)))
-        # such a point may slide along its valley, but the image still touches both solids
-        assert np.linalg.norm(image - cb.point) < (1e-6 if ca.kind == "face" else geo.pitch / 8)
+        # such a point may slide along its valley, but the image still touches both solids;
+        # in a near-line valley (flat along the helix, docs/design.md §33) the geometry does
+        # not fix its place, so the image need only lie in the same valley
+        near = np.linalg.norm(image - cb.point) < (1e-6 if ca.kind == "face" else geo.pitch / 8)
+        assert near or (ca.kind != "face" and len(rh.merged(b.pose, [cb.point, image])) == 1), (
+            st,
+            theta,
+        )
         assert abs(float(geo.nut_gap(image))) < 2e-7, (st, theta)
         assert abs(float(geo.bolt_gap(b.pose.inverse(image)))) < 2e-7, (st, theta)
         assert ca.kind == cb.kind
         if ca.kind == "face":  # at a kink (an edge) the piece's name is either neighbour's
             assert (ca.bolt_feature, ca.nut_feature) == (cb.bolt_feature, cb.nut_feature)
-        # an edge's normal is a difference quotient across its kink: looser
-        assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
+        # an edge's normal is a difference quotient across its kink: looser (matched only by
+        # its valley, a contact's place and so its normal are not fixed: not compared)
+        if near:
+            assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
     assert a.force is not None and b.force is not None and a.force.held == b.force.held
     return "same"
 
@@ -586,38 +590,54 @@ def test_screw_symmetry_on_a_whole_deep_start(rh):
     assert _check_screw(rh, st, math.radians(-37.5)) == "same"
 
 
-SCREW_GEO = replace(GEO, countersink=0.0)
-"""The M8 pair without a countersink: only the top run-out breaks the screw symmetry."""
+def _check_screw_inner(s, st: Start, theta: float) -> str:
+    """:func:`_check_screw` of a bolt-segment start, ``"entry"`` also when a contact of either
+    run lies within ``P/8`` of the nut's ends (the run-out or the countersink: not helical).
+    """
+    geo = s.geo
+    pair = (
+        analyse_start(s, st, MU, MASS, PUSH),
+        analyse_start(s, _screwed_deep(st, theta, geo), MU, MASS, PUSH),
+    )
+    lo, hi = -geo.height + geo.pitch / 8, geo.countersink_depth - geo.pitch / 8
+    if not all(lo < c.point[2] < hi for a in pair for c in a.contacts):
+        return "entry"
+    return _check_screw(s, st, theta, pair)
+
+
+SCREW_TIES = 2
+"""Flank-only screw pairs of the 50 that may end at another pose of the same state (a
+near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 0."""
 
 
 @pytest.mark.slow
-def test_screw_symmetry_on_50_random_starts():
-    """50 random deep starts (screw angles multiples of the 0.5° mesh step): every one whose
-    contacts all lie on helical flanks reaches the same state; at least 10 of 50 reach the
-    screwed pose and contacts, at most 2 diverge in a near-tie; the starts touching the
-    top run-out are counted separately.
+def test_screw_symmetry_on_50_random_starts(half):
+    """Screw symmetry on 50 flank-only pairs: random starts of the 2 mm bolt segment 3 to 4
+    leads deep (:func:`_inner_start`), each against its screw image by a random angle in
+    ``[-180°, 180°)`` that is a multiple of the 0.5° mesh step (the image is the same pair
+    of meshes, turned).  Starts are drawn until 50 pairs have every contact, in both runs,
+    on the helical thread clear of the nut's ends; the others (run-out or countersink) are
+    counted separately and not checked.  Every checked pair reaches the same state, with
+    the same force verdict (asserted in :func:`_check_screw`).  The final pose and contacts
+    are the screw image on all but at most ``SCREW_TIES`` pairs: a pair may end at another
+    pose of the same state when two candidate contacts tie within the bisection tolerance
+    (a crest edge lying along a flank in the play, whose gap is flat along the helix to
+    ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
+    (docs/design.md §33).  Measured (seed 17, default search): 50 same, 0 diverged, 0 starts
+    touching the nut's ends, 97 s; the allowance of 2 is for that tie, which the seed's
+    draws do not hit but other draws may.
     """
-    s = searcher_for(SCREW_GEO, 0.5)
-    rng = np.random.default_rng(16)
+    rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
-    half = {"same": 0, "diverged": 0, "entry": 0}
-    clear = 0
-    while clear < 50:
-        st = _deep_start(rng, SCREW_GEO)
+    while count["same"] + count["diverged"] < 50:
+        st = _inner_start(rng, HALF_GEO)
         theta = math.radians(0.5 * int(rng.integers(-360, 360)))
         try:
-            result = _check_screw(s, st, theta)
+            count[_check_screw_inner(half, st, theta)] += 1
         except InputError:  # the tilted bolt overlaps the nut at its starting depth
             continue
-        clear += 1
-        count[result] += 1
-        if result != "entry" and sum(half.values()) < 10:  # the half turn on whole starts
-            half[_check_screw(s, st, -math.pi)] += 1
-    print(f"screw symmetry on 50 deep starts: {count}; half turn: {half}")
-    # measured (seed 16): 11 same, 0 diverged, 39 touching the run-out; half turn: 1
-    # flank-only pair, diverged (same state, final tilt 2e-4 rad apart), 9 run-out
-    assert count["same"] >= 10 and count["diverged"] <= 2
-    assert sum(half.values()) == 10  # every flank-only pair reached the same state
+    print(f"screw symmetry on 50 flank-only pairs: {count}")
+    assert count["diverged"] <= SCREW_TIES
 
 
 def test_mirror_relation_right_to_left_hand(rh):
@@ -851,7 +871,8 @@ def test_rolling_pivots_on_the_three_point_file():
     new contacts are distinct minima (a gap maximum of at least ``DISTINCT`` on the path
     between every pair).
     """
-    from forcedist.thread.search import DISTINCT, Searcher
+    from forcedist.thread.search import Searcher
+    from forcedist.thread.valleys import DISTINCT
 
     roll = Searcher(GEO, 0.5, pivot="roll")
     p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
@@ -880,7 +901,7 @@ def test_valley_rule_keeps_a_line_contact_one_and_tells_turns_apart(rh):
     in one valley (no gap rise of ``DISTINCT`` between them); the same flank one turn up
     is another valley (the crest between them rises by far more than ``DISTINCT``).
     """
-    from forcedist.thread.search import DISTINCT
+    from forcedist.thread.valleys import DISTINCT
 
     # one lead deeper than the rest computed there (a lead along z maps the thread to itself)
     pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
@@ -907,22 +928,23 @@ def test_rolling_search_refuses_instead_of_reporting_a_deep_state(rolling, monke
     contact within the correction cap is ``search_failed`` with its reason, in the result,
     the headline and the Solution.
     """
-    from forcedist.thread import analysis, search
+    from forcedist.thread import rolled
+    from forcedist.thread import rolling as roll_module
     from forcedist.thread.answer import solution_of
 
     p = _two_point(rolling)
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert ok.state == "unstable_two_point" and ok.failure == ""
-    assert max(c.depth for c in ok.contacts) <= search.DEPTH_TOL * GEO.pitch
-    monkeypatch.setattr(analysis, "DEPTH_TOL", -1e-6)
+    assert max(c.depth for c in ok.contacts) <= roll_module.DEPTH_TOL * GEO.pitch
+    monkeypatch.setattr(rolled, "DEPTH_TOL", -1e-6)
     deep = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert deep.state == "search_failed" and "refused" in deep.failure
     sol = solution_of(deep, p.mu, 0.0)
     assert sol.status == "solver_error" and sol.message == deep.failure
     assert sol.result.headline.startswith("search failed")
     assert sol.result.to_dict()["failure"] == deep.failure
-    monkeypatch.setattr(analysis, "DEPTH_TOL", search.DEPTH_TOL)
-    monkeypatch.setattr(search, "ROLL_CAP", 1e-12)
+    monkeypatch.setattr(rolled, "DEPTH_TOL", roll_module.DEPTH_TOL)
+    monkeypatch.setattr(roll_module, "ROLL_CAP", 1e-12)
     capped = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     assert capped.state == "search_failed" and capped.failure.startswith("step 2")
 
@@ -933,7 +955,7 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
     correction reached 0.47 mm): a three-point state with every depth and every test
     point's overlap within ``DEPTH_TOL · P``.
     """
-    from forcedist.thread.search import DEPTH_TOL
+    from forcedist.thread.rolling import DEPTH_TOL
 
     p = fd.load_problem(PROBLEMS / "thread_m8_offset.toml")
     assert p.geometry == GEO
@@ -946,14 +968,18 @@ def test_rolling_search_on_the_offset_file_does_not_diverge(rolling):
 
 def _distinct_or_refused(searcher, a) -> None:
     """A rolling search's answer: refused with its reason, or distinct shallow contacts."""
-    from forcedist.thread.search import DEPTH_TOL
+    from forcedist.thread.rolling import DEPTH_TOL
 
     if a.state == "search_failed":
         assert a.failure and a.force is None
         return
     tol = DEPTH_TOL * searcher.geo.pitch
     points = [c.point for c in a.contacts]
-    assert len(searcher.merged(a.pose, points)) == len(points), a.start
+    # a line contact is its valley's two ends, listed together: they share one valley
+    kinds = [c.kind for c in a.contacts]
+    assert kinds.count("line") % 2 == 0
+    lines = kinds.count("line") // 2
+    assert len(searcher.merged(a.pose, points)) >= len(points) - lines, a.start
     assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
     for i, p in enumerate(points):
         for q in points[i + 1 :]:
@@ -976,6 +1002,47 @@ def test_merged_pivots_are_one_contact(rh):
     assert len(kept) == 2 and kept[0] is a and kept[1] is up
 
 
+def test_valley_extent_tells_line_contacts_from_point_contacts(rh):
+    """``Searcher.valley_extent``: on the coaxial flanks (a line contact) the valley runs the
+    whole half turn each way within ``DISTINCT``; the tilted three-point file's chamfer
+    contact is a point (its valley far shorter than ``LINE_VALLEY · P``).
+    """
+    from forcedist.thread.valleys import LINE_STEP, LINE_VALLEY
+
+    pose = Pose(np.eye(3), np.array([0.0, 0.0, _coaxial_rest(GEO) - GEO.lead]))
+    z = np.linspace(GEO.lead, 2 * GEO.lead, 4001)  # a half lead clear of the tip
+    z0 = float(z[np.argmin(rh.surface_gap(pose, np.zeros_like(z), z))])
+    a, b, length = rh.valley_extent(pose, pose.apply(GEO.bolt_point(0.0, z0)))
+    r = float(GEO.bolt_radius(np.asarray(0.0), np.asarray(z0)))
+    arc = 2 * math.pi * math.hypot(r, GEO.lead / (2 * math.pi))  # a whole turn of helix
+    assert length == pytest.approx(arc, abs=2 * LINE_STEP * GEO.pitch)
+    assert b[2] - a[2] == pytest.approx(GEO.lead, rel=1e-2)  # the ends a turn apart
+    p = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml")
+    first = analyse_start(rh, p.start, p.mu, p.mass, p.push, stop="one_point")
+    c = first.contacts[0]
+    assert rh.valley_extent(first.pose, c.point)[2] < LINE_VALLEY * GEO.pitch / 4
+
+
+def test_three_contacts_tip_over_the_edge_the_load_lies_beyond():
+    """``_tipping_edges`` on a flat triangle under a downward load (normals up, into the
+    bolt): a centre of mass above the triangle tips over no edge; one beyond an edge tips
+    over that edge only, with the load's moment about it.
+    """
+    from forcedist.thread.contact import ThreadContact
+    from forcedist.thread.rolled import _tipping_edges
+
+    up = np.array([0.0, 0.0, 1.0])
+    pts = [np.array(v, dtype=float) for v in ([0, 0, 0], [1, 0, 0], [0, 1, 0])]
+    cs = [ThreadContact(x, up, "face", "b", "n", 0.0, x, up) for x in pts]
+    F = np.array([0.0, 0.0, -2.0])
+    assert _tipping_edges(cs, np.array([0.2, 0.2, 1.0]), F) == []
+    tips = _tipping_edges(cs, np.array([0.8, 0.8, 1.0]), F)  # beyond the edge (1, 2)
+    assert [e for _, e in tips] == [(1, 2)]
+    # moment about the edge from (1,0,0) to (0,1,0): |F| times the distance 0.6/√2 beyond it
+    assert tips[0][0] == pytest.approx(2.0 * 0.6 / math.sqrt(2))
+    assert [e for _, e in _tipping_edges(cs, np.array([-0.3, 0.2, 1.0]), F)] == [(0, 2)]
+
+
 def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
     """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
     on the rolled path (a quasi-stable two-point state, distinct contacts within
@@ -995,8 +1062,8 @@ def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
     monkeypatch.setattr(
         Searcher,
         "roll_until_contact",
-        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None: turn(
-            self, pose, pivots, axis_of, limit, stop_of
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None, **kw: turn(
+            self, pose, pivots, axis_of, limit, stop_of, **kw
         ),
     )
     a = analyse_start(rolling, st, MU, MASS, PUSH)
@@ -1011,13 +1078,13 @@ def test_contacts_in_one_valley_are_refused(rolling):
     """The final check: a state listing one contact twice is ``search_failed``, never a
     three-point state on two identical contacts.
     """
-    from forcedist.thread import analysis
+    from forcedist.thread import rolled
 
     p = _two_point(rolling)
     ok = analyse_start(rolling, p.start, p.mu, p.mass, p.push, stop=p.stop)
     c1, c2 = ok.contacts
     F = load_of(p.mass, p.push)
-    bad = analysis._checked_finish(
+    bad = rolled._checked_finish(
         rolling, p.start, "stable_three_point", [c1, c1, c2], ok.pose, [], [], F, p.mu
     )
     assert bad.state == "search_failed" and "distinct" in bad.failure
@@ -1063,7 +1130,7 @@ def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
     toppling (``unstable_two_point``); now no increment raises the centre of mass and the
     tip stays in the entry.
     """
-    from forcedist.thread.search import PHI_MAX
+    from forcedist.thread.queries import PHI_MAX
 
     a = analyse_start(rolling, Start(math.radians(1.0), 0.0, 0.0), MU, MASS, PUSH)
     assert a.state != "search_failed", a.failure
