@@ -203,6 +203,12 @@ def test_time_interleaved_rotates_rounds():
     assert {k: len(v) for k, v in out.items()} == {"a": 4, "b": 4, "c": 4}
     assert calls[3:] == list("abcbcacababc")  # after one warm-up round, rotating
     assert all(np.all(v >= 0.0) for v in out.values())
+    calls.clear()  # blocks: three calls of each per round, the last round shorter
+    out = time_interleaved(
+        {k: (lambda k=k: calls.append(k)) for k in "ab"}, repeat=5, warmup=0, block=3
+    )
+    assert {k: len(v) for k, v in out.items()} == {"a": 5, "b": 5}
+    assert calls == list("aaabbbbbaa")
 
 
 def test_lexicographic_stages_hold_the_fixed_contacts():

@@ -96,24 +96,32 @@ def time_calls(fn: Callable[[], object], repeat: int, warmup: int = 3) -> np.nda
 
 
 def time_interleaved(
-    fns: dict[str, Callable[[], object]], repeat: int, warmup: int = 3
+    fns: dict[str, Callable[[], object]], repeat: int, warmup: int = 3, block: int = 1
 ) -> dict[str, np.ndarray]:
     """Wall times [s] of ``repeat`` calls of each function, taken in rounds.
 
-    One call of each per round, the order rotating, so that a machine whose speed drifts
-    during the run slows every method alike and their ratios stay fair.
+    ``block`` calls of each per round (the last round may hold fewer), the order rotating,
+    so that a machine whose speed drifts during the run slows every method alike and their
+    ratios stay fair.  With ``block > 1`` each call but a block's first follows a call of
+    the same function, as in that function's own loop.
     """
     names = list(fns)
     for _ in range(warmup):
         for name in names:
             fns[name]()
     out = {name: np.empty(repeat) for name in names}
-    for i in range(repeat):
-        k = i % len(names)
+    i = r = 0
+    while i < repeat:
+        k = r % len(names)
+        n = min(block, repeat - i)
         for name in names[k:] + names[:k]:
-            t0 = time.perf_counter()
-            fns[name]()
-            out[name][i] = time.perf_counter() - t0
+            fn, times = fns[name], out[name]
+            for j in range(i, i + n):
+                t0 = time.perf_counter()
+                fn()
+                times[j] = time.perf_counter() - t0
+        i += n
+        r += 1
     return out
 
 

@@ -257,17 +257,11 @@ def _performance_quadruped(repeat: int) -> list[BenchRow]:
             "off": functools.partial(_next_solve, off, nxt),
             "solve": functools.partial(_next_one_shot, nxp),
         }
-        # the peers in the same interleaved rounds (their caches as cold as ours)
         if kind == "hit":
-            try:
+            try:  # the peer in the same interleaved rounds (its caches as cold as ours)
                 fns["klampt"] = _klampt_call(problem)
             except MissingExtraError as err:
                 skip(f"{case}: the Klampt com_equilibrium peer", err)
-        else:
-            try:
-                fns["dpp"] = _dpp_call(problem, _cycle(loads[kind]))
-            except MissingExtraError as err:
-                skip(f"{case}: {CVXPY_BASELINES}", err)
         t = time_interleaved(fns, repeat)
         base = row(case, f"bare clarabel update(b)+solve [{kind} loads]", t["bare"])
         fresh_row = row(case, f"bare clarabel fresh, prebuilt [{kind} loads]", t["fresh"])
@@ -279,9 +273,11 @@ def _performance_quadruped(repeat: int) -> list[BenchRow]:
         against(one, fresh_row, "<= 2.5x")
         dist_on.notes["route"] = on.last_route
         rows += [base, fresh_row, dist_on, dist_off, one]
-        if "dpp" in t:
-            dpp = row(case, "cvxpy DPP (speed-up of Distributor, fast off)", t["dpp"])
-            rows.append(against(dpp, dist_off, ">= 10x", invert=False))
+        if kind == "miss":
+            try:
+                rows += _dpp_rows(problem, case, loads[kind], off, repeat)
+            except MissingExtraError as err:
+                skip(f"{case}: {CVXPY_BASELINES}", err)
         if "klampt" in t:
             rows.append(_klampt_row(case, t["klampt"], dist_on))
     build = time_calls(
@@ -310,19 +306,36 @@ def _cycle(items: list):
     return nxt
 
 
-def _dpp_call(problem, nxt) -> Callable[[], object]:
-    """A call of cvxpy with the load a ``Parameter`` (DPP: canonicalised once), by Clarabel."""
+def _dpp_rows(problem, case: str, loads: list, off: Distributor, repeat: int) -> list[BenchRow]:
+    """The cvxpy DPP peer against ``Distributor(fast_path=False)``, in rounds of their own.
+
+    Rounds of ten calls of each (:func:`~forcedist.bench.timing.time_interleaved`'s
+    ``block``): a call of cvxpy touches so much memory that the call after it, of either,
+    runs with caches colder than in its own loop; in blocks both are timed as they run in
+    a loop of their own.
+    """
+    from ..bench.timing import against, time_interleaved
+
     with optional_import("cvxpy", CVXPY_BASELINES):
         import cvxpy as cp
 
     param = cp.Parameter(6)
     dpp = _cvxpy_problem(problem, param)
+    nxt, nxd = _cycle(loads), _cycle(loads)
 
     def call():
-        param.value = nxt()
+        param.value = nxd()
         return dpp.solve(solver="CLARABEL")
 
-    return call
+    n = max(repeat // 4, 10)
+    fns: dict[str, Callable[[], object]] = {
+        "off": functools.partial(_next_solve, off, nxt),
+        "dpp": call,
+    }
+    t = time_interleaved(fns, n, block=10)
+    mine = row(case, "Distributor.solve fast_path=False [miss, blocks of 10]", t["off"])
+    peer = row(case, "cvxpy DPP (speed-up of Distributor, fast off)", t["dpp"])
+    return [mine, against(peer, mine, ">= 10x", invert=False)]
 
 
 def _klampt_call(problem) -> Callable[[], object]:
