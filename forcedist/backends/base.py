@@ -179,14 +179,16 @@ class Backend(abc.ABC):
 
     def start_duals(
         self, program: ConicProgram, kept: KeptScaling, rows: slice, gap: float
-    ) -> tuple[np.ndarray | None, float] | None:
+    ) -> tuple[np.ndarray | None, float] | RawResult | None:
         """The duals of ``rows`` of :meth:`solve_kept` ``(program, kept, False, gap)``, lean.
 
         For a caller that refines the answer from those multipliers alone (docs/design.md
         §30.7): ``(z[rows], time [s])`` in ``program``'s units when the solver claims a
         full-accuracy optimum with finite ``x`` and ``z[rows]``, ``(None, time)`` when it
-        claims infeasibility or unboundedness, and ``None`` where this backend has no such
-        route or anything else happened (the caller then takes :meth:`solve_kept`).
+        claims infeasibility or unboundedness, the :class:`RawResult` that
+        :meth:`solve_kept` would return when the solve ended otherwise (reduced accuracy, a
+        failure: the caller takes it as that call's, the solve not repeated), and ``None``
+        where this backend has no such route (the caller then takes :meth:`solve_kept`).
         """
         return None
 

@@ -158,7 +158,11 @@ def _result(solver: clarabel.DefaultSolver | None, start: float, error: str = ""
         return RawResult(
             "solver_error", None, float("nan"), time.perf_counter() - start, _describe(err)
         )
-    elapsed = time.perf_counter() - start
+    return _mapped(sol, time.perf_counter() - start)
+
+
+def _mapped(sol: Any, elapsed: float) -> RawResult:
+    """A Clarabel solution ``sol`` that took ``elapsed`` [s], mapped as :func:`_result` does."""
     word = str(sol.status).split(".")[-1]
     status, claimed = _STATUS.get(word, ("solver_error", "solver_error"))
     if claimed != "optimal":
@@ -234,7 +238,7 @@ class ClarabelBackend(Backend):
 
     def start_duals(
         self, program: ConicProgram, kept: KeptScaling, rows: slice, gap: float
-    ) -> tuple[np.ndarray | None, float] | None:
+    ) -> tuple[np.ndarray | None, float] | RawResult | None:
         """As :meth:`Backend.start_duals`: Clarabel's ``z`` read only on ``rows``.
 
         The same solve as :meth:`solve_kept` with ``start=gap`` (kept scaling, the loose
@@ -259,7 +263,9 @@ class ClarabelBackend(Backend):
         if status in ("infeasible", "unbounded"):
             return None, elapsed
         if status != "optimal" or not all(map(math.isfinite, sol.x)):
-            return None  # (reduced accuracy, a failure: the general route and its recovery)
+            # reduced accuracy, a failure: solve_kept's result of this very solve (its
+            # recovery included), so that the caller neither repeats nor miscounts it
+            return self.second_scaling(program, sc.unscale(_mapped(sol, elapsed)), False)
         z = np.array(sol.z[rows], dtype=float)
         y = sc.row[rows] * z / (sc.cost * sc.beta)
         return (y if all(map(math.isfinite, y.tolist())) else None), elapsed

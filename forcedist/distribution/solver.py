@@ -129,11 +129,15 @@ def solve_distribution(
                     kept.scaling = KeptScaling(kept.program)
                 sc = kept.scaling
             lean = None if start is None else backend.start_duals(program, sc, kept.eq, start)
-            if lean is not None:  # (the solver's equilibrium duals alone)
+            if isinstance(lean, tuple):  # (the solver's equilibrium duals alone)
                 lam0, refused = lean
                 sol = None if lam0 is None else polisher.polish_from(layout, lam0, refused, backend)
-            else:
-                raw = backend.solve_kept(program, sc, polish=False, start=start)
+            else:  # (the start's own result where it did not end at full accuracy)
+                raw = (
+                    lean
+                    if lean is not None
+                    else backend.solve_kept(program, sc, polish=False, start=start)
+                )
                 sol = polisher.polish(layout, raw, program, backend)
                 refused = raw.solve_time_s or 0.0
             if sol is not None:
