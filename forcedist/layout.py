@@ -181,13 +181,15 @@ class Layout:
         if all(type(c).atoms is plain for c in self.contacts):
             self.atoms: list[Atom] = [new_atom(c.position, c.frame, c.mu) for c in self.contacts]
             self.atom_contact: list[int] = list(range(len(self.atoms)))
+            one_each = True
         else:
             per = [c.atoms() for c in self.contacts]
             self.atoms = [a for own in per for a in own]
             counts = [len(own) for own in per]
+            one_each = counts.count(1) == len(counts)  # (one atom per contact)
             self.atom_contact = (
                 list(range(len(per)))
-                if counts.count(1) == len(counts)  # (one atom per contact)
+                if one_each
                 else np.repeat(np.arange(len(per)), counts).tolist()
             )
         na = len(self.atoms)
@@ -204,7 +206,7 @@ class Layout:
         at = [a.position for a in self.atoms]
         pos = np.array(at, dtype=float).reshape(na, 3)
         own = [c.position for c in self.contacts]
-        if na == n and all(map(operator.is_, at, own)):
+        if one_each and all(map(operator.is_, at, own)):
             centres = pos  # (one atom per contact, at its contact's own position array)
         else:
             centres = np.array(own, dtype=float).reshape(n, 3)
@@ -212,7 +214,9 @@ class Layout:
         off = self.offsets
         # grasp map: [R; [p - o]x R] per atom, [0; n] for torsion
         rG = _cross_frames(pos - self.reference_point, frames)  # (na, 3, 3)
-        points = na == n and self.nx == 3 * na  # (one point atom per contact: x = (f_1, ...))
+        # one point atom per contact: x = (f_1, ...) (not only as many atoms as contacts: a
+        # contact type of no atoms beside one of two has those too)
+        points = one_each and self.nx == 3 * na
         if points:  # every column is an atom's: the blocks side by side
             G = np.empty((6, self.nx))
             G[:3] = frames.transpose(1, 0, 2).reshape(3, self.nx)
