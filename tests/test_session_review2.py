@@ -10,6 +10,7 @@ route's statuses and forces at loads 1e-3..1e6, lengths 1e-3..1e3 and mu 1e-3..5
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 import strategies as strat
@@ -17,6 +18,7 @@ from test_dual_newton import _loads
 from test_performance_lean import _generic_min_norm, _ring
 
 import forcedist as fd
+from forcedist.contacts import Atom, new_atom
 from forcedist.distribution import solver as fsolver
 from forcedist.distribution.objectives import get_objective
 from forcedist.layout import Layout
@@ -137,3 +139,61 @@ def test_the_fresh_route_at_extreme_scales_matches_the_active_set_route():
                 assert got.check().passed
     fsolver.clear_structures()
     assert routes[(True, POLISHED, "optimal")] > 0 and routes[(False, POLISHED, "optimal")] > 0
+
+
+def test_an_infeasible_loose_start_is_counted_as_not_taken():
+    """A load the loose start calls infeasible: the full solve decides (infeasible, as the
+    active-set route), one solve more is counted and ``polish_refused`` is set (no polish
+    was tried: the start's answer was not taken).
+    """
+    p = _ring(6, 0.6, 1)
+    q = p.replace(body=fd.Body(mass=0.0, point=p.reference_point, wrench=-p.wrench))
+    fsolver.clear_structures()
+    got = fd.solve(q, fast_path=False)
+    want = fd.solve(q, fast_path=False, polish="active-set")
+    assert got.status == want.status == "infeasible"
+    assert got.info["solves"] == want.info["solves"] + 1 and got.info["polish_refused"]
+    assert "polish_refused" not in want.info
+    fsolver.clear_structures()
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Pair(fd.PointContact):
+    """A contact of two point atoms 0.1 either side of its position along x."""
+
+    def atoms(self) -> list[Atom]:
+        return [new_atom(self.position + d, self.frame, self.mu) for d in (_DX, -_DX)]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Nothing(fd.PointContact):
+    """A contact of no atoms (it carries no force)."""
+
+    def atoms(self) -> list[Atom]:
+        return []
+
+
+_DX = np.array([0.1, 0.0, 0.0])
+
+
+def test_as_many_atoms_as_contacts_is_not_one_atom_each():
+    """A contact of no atoms beside one of two: two atoms, two contacts, but both atoms are
+    the second contact's; its force map, bound and answer say so (the block-by-block
+    construction of one point atom per contact must not be taken).
+    """
+    up = np.array([0.0, 0.0, 1.0])
+    cs = (
+        _Nothing(name="a", position=np.array([-1.0, 0.0, 0.0]), normal=up, mu=0.5),
+        _Pair(name="b", position=np.array([0.0, 0.0, 0.0]), normal=up, mu=0.5, fn_max=50.0),
+    )
+    p = fd.DistributionProblem(contacts=cs, body=fd.Body(mass=1.0, com=np.zeros(3)))
+    lay = Layout(p)
+    assert lay.atom_contact == [1, 1]
+    F = lay.force_matrix.toarray()
+    np.testing.assert_array_equal(F, lay._aggregate_csr(lay._frames.ravel()).toarray())
+    assert not F[:3].any()
+    sol = fd.solve(p, fast_path=False)
+    assert sol.status == "optimal"
+    weight = -p.wrench[:3]  # [N] the body's weight, carried by "b" alone
+    np.testing.assert_allclose(sol.forces[0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(sol.forces[1], weight, atol=1e-6 * np.abs(weight).max())

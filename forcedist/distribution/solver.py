@@ -1286,8 +1286,10 @@ class NewtonKernel:
 
 
 def after_refusal(sol: Solution, refused: bool, elapsed: float) -> Solution:
-    """``sol`` with the loose solve that the dual Newton polish refused counted in.
+    """``sol`` with the loose start whose answer was not taken counted in.
 
+    That start's answer was not taken when the dual Newton polish did not certify from it
+    or when the solver claimed no optimum there (an infeasible load: no polish is tried).
     ``info["solves"]`` gains that solve and ``info["polish_refused"]`` is set; its time
     ``elapsed`` [s] is added to ``solve_time_s``.  (``sol.__dict__``, not ``sol.info``:
     reading the attribute would compute the deferred parts now, docs/design.md §30.)
