@@ -197,3 +197,31 @@ def test_as_many_atoms_as_contacts_is_not_one_atom_each():
     weight = -p.wrench[:3]  # [N] the body's weight, carried by "b" alone
     np.testing.assert_allclose(sol.forces[0], 0.0, atol=1e-9)
     np.testing.assert_allclose(sol.forces[1], weight, atol=1e-6 * np.abs(weight).max())
+
+
+def test_a_refused_polish_at_extreme_scales_is_the_active_set_answer_counted_twice():
+    """The unloaded apex contact at mu 1e-3, loads and lengths 1e-3 and 1e6 / 1e3: the
+    polish refuses some loose starts; those answers are the active-set route's, with the
+    refused solve counted (``info["solves"]`` one more, ``polish_refused``).
+    """
+    from test_dual_newton import _stance
+
+    refused = 0
+    for seed, load, length in ((138, 1e-3, 1e-3), (7, 1e6, 1e3)):
+        base = strat.scale_problem(_stance("apex", 1e-3, seed), load, length)
+        for w in _loads(base, 1e-3, length, seed):
+            q = base.replace(body=fd.Body(mass=0.0, point=base.reference_point, wrench=w))
+            fsolver.clear_structures()
+            got = fd.solve(q, fast_path=False)
+            if not got.info.get("polish_refused"):
+                continue
+            want = fd.solve(q, fast_path=False, polish="active-set")
+            assert got.status == want.status
+            assert got.info["solves"] == want.info["solves"] + 1
+            if got.status == "optimal":
+                refused += 1
+                assert got.solver == want.solver == "clarabel"
+                scale = np.abs(want.forces).max()
+                np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-9 * scale)
+    fsolver.clear_structures()
+    assert refused >= 4
