@@ -2,9 +2,10 @@
 
 Usage: ``python examples/thread_start_sweep.py [OUT_DIR] [--full] [--workers N]``
 
-The default grid is tiny (2 tilts x 2 yaws, what CI runs); ``--full`` sweeps 6 tilts x 8
-yaws x 2 offsets through a process pool.  Prints the state fractions and the stable fraction
-against the tilt range, and writes ``thread_state_map.png`` (tilt against yaw) to OUT_DIR.
+The default grid is tiny (roll 1° and 30° x 2 yaws: the two ends of the tilt range);
+``--full`` sweeps 6 tilts from 1° to 30° x 8 yaws x 2 offsets through a process pool.
+Prints the state fractions and the stable fraction against the tilt range, and writes
+``thread_state_map.png`` (tilt against yaw) to OUT_DIR.
 See docs/design.md §33.
 """
 
@@ -29,9 +30,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     if args.full:
-        tilts, yaws, offs = np.linspace(0.5, 8, 6), np.arange(0, 360, 45), (0.0, 3e-4)
-    else:
-        tilts, yaws, offs = (1.0, 8.0), (0.0, 180.0), (0.0,)
+        tilts, yaws, offs = (1.0, 6.0, 12.0, 18.0, 24.0, 30.0), np.arange(0, 360, 45), (0.0, 3e-4)
+    else:  # the two ends of the tilt range (docs/design.md §33)
+        tilts, yaws, offs = (1.0, 30.0), (0.0, 180.0), (0.0,)
     sweep = Sweep(
         roll=tuple(math.radians(t) for t in tilts),
         yaw=tuple(math.radians(y) for y in yaws),

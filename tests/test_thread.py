@@ -579,15 +579,16 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
     return "same"
 
 
-def test_screw_symmetry_on_a_whole_deep_start(rh):
-    """CI sample: a deep start screwed by -37.5° reaches the same state with the screwed
-    contacts (a start whose contacts, and their images, all lie on helical flanks).
+def test_screw_symmetry_on_a_whole_segment_start(half):
+    """CI sample of the 50-pair test: a bolt-segment start (:func:`_inner_start`, seed 6)
+    screwed by -37.5° reaches the same state with the screwed contacts; every contact of
+    both runs lies on the helical thread clear of the nut's ends (``"entry"`` otherwise).
     """
-    st = _deep_start(np.random.default_rng(6), GEO)
-    turned = _screwed_deep(st, -math.pi, GEO)  # the half-turn relation's start (-t, ψ+π, -o)
+    st = _inner_start(np.random.default_rng(6), HALF_GEO)
+    turned = _screwed_deep(st, -math.pi, HALF_GEO)  # the half-turn relation's (-t, ψ+π, -o)
     assert turned.roll == pytest.approx(-st.roll) and turned.pitch == pytest.approx(-st.pitch)
     assert np.allclose(turned.offset, -np.asarray(st.offset), atol=1e-12)
-    assert _check_screw(rh, st, math.radians(-37.5)) == "same"
+    assert _check_screw_inner(half, st, math.radians(-37.5)) == "same"
 
 
 def _check_screw_inner(s, st: Start, theta: float) -> str:
@@ -813,33 +814,55 @@ def test_first_contact_of_the_offset_start_is_on_the_chamfer():
     assert first.bolt_feature == "bolt_chamfer"
 
 
+SWEEP_CURVE = """M8x1.25 6H/6g from above (roll r, yaw 0° and 180°, mu 0.3, 5 g, push 2 N),
+rolling pivots, measured per tilt (yaw 0° | yaw 180°):
+
+- 1°, 6°, 12°: quasi-stable two-point, restoring | stable three-point, held;
+- 18°, 25°, 28°: quasi-stable two-point, restoring | quasi-stable two-point, restoring;
+- 30° (the schema's largest tilt): stable three-point, not held | the same.
+
+So every start up to 28° reaches a good state (:func:`~forcedist.thread.sweep.is_good`),
+the held three-point states end between 12° and 18°, and at 30° the bolt lies on the
+countersink and the chamfer edges, three contacts whose cones cannot hold the load."""
+
+
 @pytest.mark.slow
 def test_sweep_map_and_stable_fraction_ends(rh):
+    """The stable-fraction curve's two ends, 1° against 30° of roll at yaw 0° and 180°
+    (the measured curve: :data:`SWEEP_CURVE`): at 1° both starts reach a good state (yaw 0°
+    quasi-stable and restoring, yaw 180° a held three-point state), at 30° neither (three
+    contacts the cones cannot hold), so the stable fraction falls from 1 to 1/2.
+    """
     starts = [
-        Start(math.radians(r), 0.0, math.radians(y)) for r in (1.0, 12.0) for y in (0.0, 180.0)
+        Start(math.radians(r), 0.0, math.radians(y)) for r in (1.0, 30.0) for y in (0.0, 180.0)
     ]
     res = summarise([analyse_start(rh, s, MU, MASS, PUSH) for s in starts])
     assert sum(res.fractions.values()) == pytest.approx(1.0)
     assert len(res.tilts) == 2 and res.stable_fraction.shape == (2,)
-    held = [s.state == "stable_three_point" and s.force.held for s in res.starts]
-    assert held[0] and held[1] and not (held[2] or held[3])  # 1° held, 12° not
-    assert res.stable_fraction[0] == 1.0 and res.stable_fraction[-1] == 0.5
+    states = [(a.state, a.force.held, a.restoring) for a in res.starts]
+    assert states[0] == ("quasi_stable_two_point", False, True)
+    assert states[1][:2] == ("stable_three_point", True)
+    assert [s[:2] for s in states[2:]] == [("stable_three_point", False)] * 2
+    assert res.stable_fraction.tolist() == [1.0, 0.5]
+    assert math.degrees(res.good_tilt) == pytest.approx(1.0)
+    assert all(abs(c.depth) <= 1e-6 * GEO.pitch for a in res.starts for c in a.contacts)
 
 
 def test_sweep_ends_through_an_executor():
-    """CI sample of the sweep's two ends (1° against 12° of roll), through an executor with
-    the progress bar: the small tilt reaches a held three-point state, the large one not.
+    """CI sample of the sweep's two ends (1° against 30° of roll, yaw 180°; the slow test
+    adds yaw 0°), through an executor with the progress bar: the small tilt reaches a held
+    three-point state, the large one three contacts that the cones cannot hold.
     """
     from concurrent.futures import ThreadPoolExecutor
 
     from forcedist.thread.sweep import run_sweep
 
-    starts = [Start(math.radians(r), 0.0, 0.0) for r in (1.0, 12.0)]
+    starts = [Start(math.radians(r), 0.0, math.pi) for r in (1.0, 30.0)]
     with ThreadPoolExecutor(1) as ex:
         res = run_sweep(GEO, starts, MU, MASS, PUSH, executor=ex, progress=True)
     assert [a.start for a in res.starts] == starts
     assert res.starts[0].state == "stable_three_point" and res.starts[0].force.held
-    assert not (res.starts[1].state == "stable_three_point" and res.starts[1].force.held)
+    assert res.starts[1].state == "stable_three_point" and not res.starts[1].force.held
     assert res.stable_fraction.tolist() == [1.0, 0.5]
 
 
@@ -865,7 +888,7 @@ def test_culled_candidates_give_the_full_least_gap(rh):
 
 
 def test_rolling_pivots_on_the_three_point_file():
-    """``Searcher(pivot="roll")`` (experimental): the pivots roll to the lowest points of
+    """``Searcher(pivot="roll")`` (the default): the pivots roll to the lowest points of
     their valleys, so the three-point file reaches the same state with every contact's depth
     below 1e-8 m and no test point of either solid overlapping the other beyond that; the
     new contacts are distinct minima (a gap maximum of at least ``DISTINCT`` on the path

@@ -5,8 +5,8 @@
   one coal distance query of the two meshes at the first-contact pose.
 - ``thread/driver``: the same start searched with fixed pivots by the mesh driver against
   the exact driver (interleaved; the driver matters only there), target at most 1.5 times.
-- ``thread/pivot``: the same start searched with the opt-in rolling pivots against the
-  default fixed pivots (interleaved), target at most 5 times.
+- ``thread/pivot``: the same start searched with the default rolling pivots against the
+  fixed pivots (interleaved), target at most 5 times.
 """
 
 from __future__ import annotations
@@ -63,8 +63,8 @@ def case_start(repeat: int) -> list[BenchRow]:
 
 EXACT = "analyse_start, pivot='fixed', driver='exact' (baseline)"
 MESH = "analyse_start, pivot='fixed', driver='mesh' (default driver)"
-FIXED = "analyse_start, pivot='fixed' (default, baseline)"
-ROLL = "analyse_start, pivot='roll' (opt-in)"
+FIXED = "analyse_start, pivot='fixed' (baseline)"
+ROLL = "analyse_start, pivot='roll' (default)"
 
 
 def _two_searchers(

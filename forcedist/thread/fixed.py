@@ -1,4 +1,4 @@
-"""Rotations about fixed pivots: the default contact search's steps 2 and 3.
+"""Rotations about fixed pivots: steps 2 and 3 of the seed's tessellated search.
 
 (docs/design.md §33.)  A new contact lies farther than ``EXCLUDE · P`` from the pivots.
 coal's mesh distance certifies the far part of a rotation clear, the vertex test against

@@ -35,9 +35,10 @@ EXCLUDE = 1.5
 """The ``pivot="fixed"`` rule: a new contact lies farther than ``EXCLUDE · P``
 from the existing ones."""
 PIVOTS = ("fixed", "roll")
-"""How the rotations treat their pivots: fixed (the default: new contacts beyond
-``EXCLUDE · P``, the pivots' neighbourhoods' penetration ignored) or rolling (opt-in: new
-contacts are distinct local minima of the exact gap)."""
+"""How the rotations treat their pivots: rolling (the default: the pivots stay on the exact
+surfaces and new contacts are distinct local minima of the exact gap) or fixed (the seed's
+tessellated procedure: new contacts beyond ``EXCLUDE · P``, the pivots' neighbourhoods'
+penetration ignored)."""
 PHI_MAX = math.radians(30.0)
 """Largest rotation of steps 2 and 3 [rad] before the bolt is said to topple."""
 ANGLE_TOL = 1e-8
@@ -88,7 +89,7 @@ class ThreadQueries:
         geo: ThreadGeometry,
         deflection_deg: float = DEFLECTION_DEG,
         driver: str = "mesh",
-        pivot: str = "fixed",
+        pivot: str = "roll",
     ) -> None:
         if driver not in DRIVERS:
             raise InputError("driver", "unknown contact-search driver", driver, list(DRIVERS))

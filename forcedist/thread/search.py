@@ -11,11 +11,12 @@
    until a third contact appears or the centre of mass stops descending (its height on
    the rotation circle has a closed-form minimum).
 
-By default (``pivot="fixed"``) a new contact lies farther than ``EXCLUDE · P`` from fixed
-pivots (:meth:`Searcher.min_gap`; ``driver="mesh"`` lets coal's distance advance first).
-With ``pivot="roll"`` the pivots roll, merge when their valleys do, a new contact is a
-distinct local minimum of the exact gap (:meth:`Searcher.roll_until_contact`), and a
-valley flat along the helix is a line held at its ends (:meth:`Searcher.valley_extent`).
+By default (``pivot="roll"``) the pivots roll on the exact surfaces, merge when their
+valleys do, a new contact is a distinct local minimum of the exact gap
+(:meth:`Searcher.roll_until_contact`), and a valley flat along the helix is a line held at
+its ends (:meth:`Searcher.valley_extent`).  ``pivot="fixed"`` is the seed's tessellated
+procedure: a new contact lies farther than ``EXCLUDE · P`` from fixed pivots
+(:meth:`Searcher.min_gap`; ``driver="mesh"`` lets coal's distance advance first).
 Contacts are refined on the exact surfaces (:func:`~.refine.refine`).
 """
 
@@ -46,10 +47,11 @@ class Searcher(FixedPivots, Rolling):
         vertex test (:meth:`roll_until_contact`; coal drives only the lowering), so
         ``driver`` has no effect there (docs/design.md §33).
     pivot
-        ``"fixed"`` (default): the rotations turn about fixed pivots and a new contact lies
-        beyond ``EXCLUDE · P`` (the pivots' neighbourhoods may penetrate, by up to tens of
-        µm); ``"roll"`` (opt-in): the pivots roll (:meth:`roll_until_contact`), pivots
-        whose valleys merge are one contact (:meth:`merged`), and a new contact is a
-        distinct local minimum of the exact gap; a start it cannot close within
-        ``DEPTH_TOL · P`` is refused (docs/design.md §33).
+        ``"roll"`` (default): the pivots roll on the exact surfaces
+        (:meth:`roll_until_contact`), pivots whose valleys merge are one contact
+        (:meth:`merged`), and a new contact is a distinct local minimum of the exact gap; a
+        start it cannot close within ``DEPTH_TOL · P`` is refused.  ``"fixed"``: the seed's
+        tessellated-penetration procedure, the rotations turn about fixed pivots and a new
+        contact lies beyond ``EXCLUDE · P`` (the pivots' neighbourhoods may penetrate, by
+        up to tens of µm) (docs/design.md §33).
     """
