@@ -12,12 +12,11 @@
    the rotation circle has a closed-form minimum).
 
 By default (``pivot="roll"``) the pivots roll on the exact surfaces, merge when their
-valleys do, a new contact is a distinct local minimum of the exact gap
-(:meth:`Searcher.roll_until_contact`), and a valley flat along the helix is a line held at
-its ends (:meth:`Searcher.valley_extent`).  ``pivot="fixed"`` is the seed's tessellated
-procedure: a new contact lies farther than ``EXCLUDE · P`` from fixed pivots
-(:meth:`Searcher.min_gap`; ``driver="mesh"`` lets coal's distance advance first).
-Contacts are refined on the exact surfaces (:func:`~.refine.refine`).
+valleys do, a new contact is a distinct local minimum of the exact gap, and a valley flat
+along the helix is a line held at its ends (:meth:`Searcher.roll_until_contact`).
+``pivot="fixed"`` is the seed's tessellated procedure: a new contact lies beyond
+``EXCLUDE · P`` of fixed pivots (:meth:`Searcher.min_gap`; ``driver="mesh"`` lets coal's
+distance advance first).  Contacts are refined on the exact surfaces (:func:`~.refine.refine`).
 """
 
 from __future__ import annotations
