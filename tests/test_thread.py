@@ -608,7 +608,8 @@ def _check_screw_inner(s, st: Start, theta: float) -> str:
 
 SCREW_TIES = 2
 """Flank-only screw pairs of the 50 that may end at another pose of the same state (a
-near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 0."""
+near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 2 with the
+rolling default (0 with ``pivot="fixed"``)."""
 
 
 @pytest.mark.slow
@@ -624,9 +625,9 @@ def test_screw_symmetry_on_50_random_starts(half):
     pose of the same state when two candidate contacts tie within the bisection tolerance
     (a crest edge lying along a flank in the play, whose gap is flat along the helix to
     ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
-    (docs/design.md §33).  Measured (seed 17, default search): 50 same, 0 diverged, 0 starts
-    touching the nut's ends, 97 s; the allowance of 2 is for that tie, which the seed's
-    draws do not hit but other draws may.
+    (docs/design.md §33).  Measured (seed 17) with the rolling default: 48 same, 2 diverged
+    (both the same state), 0 starts touching the nut's ends, 854 s on two shared cores
+    (with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of 2 is that tie.
     """
     rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
@@ -731,6 +732,8 @@ def test_half_turn_on_30_random_starts(half):
     """30 seeded random starts of the bolt segment (every contact on a helical flank, clear of
     the nut's ends): the half-turn start reaches the same state, and at least 27 of 30 the
     screw image of the pose and contacts (the others a near-tie in the play: at most 3).
+    Measured with the rolling default (seed 16): 30 same, 0 diverged, 0 entry, 305 s on
+    two shared cores.
     """
     rng = np.random.default_rng(16)
     count = {"same": 0, "diverged": 0, "entry": 0}
