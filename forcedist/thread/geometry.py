@@ -82,6 +82,12 @@ class ThreadGeometry:
             raise InputError("bolt.chamfer", "leaves no bolt tip (chamfer too long)", self.chamfer)
         if self.length <= self.chamfer:
             raise InputError("bolt.length", "must exceed the chamfer", self.length)
+        if -self.countersink_depth >= self.height:
+            raise InputError(
+                "nut.countersink",
+                f"its cone reaches below the nut ({self.height:.4g} m high): no thread is left",
+                self.countersink,
+            )
 
     @classmethod
     def iso(

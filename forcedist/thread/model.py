@@ -28,15 +28,16 @@ class Sweep:
     def __post_init__(self) -> None:
         for key in ("roll", "pitch", "yaw", "offset_x", "offset_y"):
             values = getattr(self, key)
+            name = f"sweep.{key}" if key.startswith("offset") else f"sweep.{key}_deg"
             if (
                 isinstance(values, (str, bytes))
                 or not hasattr(values, "__len__")
                 or not len(values)
             ):
-                raise InputError(f"sweep.{key}", "must be a non-empty list of numbers", values)
-            out = tuple(v.number(f"sweep.{key}[{i}]", x) for i, x in enumerate(values))
+                raise InputError(name, "must be a non-empty list of numbers", values)
+            out = tuple(v.number(f"{name}[{i}]", x) for i, x in enumerate(values))
             if key in ("roll", "pitch") and any(abs(x) > math.radians(30) + 1e-12 for x in out):
-                raise InputError(f"sweep.{key}_deg", "tilts must lie within ±30°", values)
+                raise InputError(name, "tilts must lie within ±30°", [math.degrees(x) for x in out])
             object.__setattr__(self, key, out)
         if self.size > 4096:
             raise InputError("sweep", "at most 4096 starts", self.size)

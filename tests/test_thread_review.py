@@ -1,0 +1,55 @@
+"""Review checks of the thread family's input validation (docs/design.md §33)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import forcedist as fd
+from forcedist.errors import InputError
+from forcedist.thread.model import Sweep
+
+BASE = {
+    "kind": "thread",
+    "mu": 0.3,
+    "thread": {"designation": "M8"},
+    "bolt": {"mass": 0.005},
+    "start": {"roll_deg": 1.0},
+}
+
+
+def test_a_countersink_that_removes_the_whole_thread_is_refused():
+    """A countersink cone reaching below the nut leaves no thread (the bolt would fall
+    through and the start be reported ``no_contact``): an input error naming the field.
+    """
+    table = {**BASE, "nut": {"countersink": 0.5}}
+    with pytest.raises(InputError) as err:
+        fd.io.problem_from_table(table, ".")
+    assert err.value.field == "nut.countersink"
+    # the default and a zero countersink stay valid
+    fd.io.problem_from_table({**BASE, "nut": {"countersink": 0.0}}, ".")
+    fd.io.problem_from_table(BASE, ".")
+
+
+@pytest.mark.parametrize(
+    ("sweep", "field"),
+    [
+        ({"yaw_deg": [math.inf]}, "sweep.yaw_deg[0]"),
+        ({"roll_deg": [1.0, 40.0]}, "sweep.roll_deg"),
+        ({"offset_x": [0.0, math.nan]}, "sweep.offset_x[1]"),
+    ],
+)
+def test_sweep_errors_name_the_file_key(sweep, field):
+    """A bad sweep value names the key of the file (``sweep.yaw_deg``, not ``sweep.yaw``)."""
+    table = {k: v for k, v in BASE.items() if k != "start"} | {"sweep": sweep}
+    with pytest.raises(InputError) as err:
+        fd.io.problem_from_table(table, ".")
+    assert err.value.field == field
+
+
+def test_sweep_tilt_error_shows_degrees():
+    with pytest.raises(InputError) as err:
+        Sweep(roll=(math.radians(40.0),))
+    assert err.value.field == "sweep.roll_deg"
+    assert err.value.value == [pytest.approx(40.0)]
