@@ -53,3 +53,14 @@ def test_sweep_tilt_error_shows_degrees():
         Sweep(roll=(math.radians(40.0),))
     assert err.value.field == "sweep.roll_deg"
     assert err.value.value == [pytest.approx(40.0)]
+
+
+def test_readme_lists_the_thread_family_extra_and_files():
+    """The README names the ``thread`` extra, the family and every shipped thread file."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text(encoding="utf-8")
+    assert "| `thread`  |" in text and '`kind = "thread"`' in text
+    for path in sorted((root / "problems").glob("thread_*.toml")):
+        assert f"`{path.name}`" in text, path.name
