@@ -64,3 +64,29 @@ def test_readme_lists_the_thread_family_extra_and_files():
     assert "| `thread`  |" in text and '`kind = "thread"`' in text
     for path in sorted((root / "problems").glob("thread_*.toml")):
         assert f"`{path.name}`" in text, path.name
+
+
+def test_sweep_headline_reports_force_view_disagreements(monkeypatch):
+    """A sweep whose starts disagree (force view against geometric state) says so in its
+    headline, not only in each start's ``agree`` flag (issue: report the disagreement).
+    """
+    import numpy as np
+
+    from forcedist.thread import answer
+    from forcedist.thread.forces import ForceView
+    from forcedist.thread.states import StartAnalysis
+    from forcedist.thread.sweep import summarise
+
+    def fake_sweep(geo, starts, *args, **kw):
+        out = []
+        for i, st in enumerate(starts):
+            view = ForceView(i == 0, np.zeros((2, 3)), five_held=True, axis_moment=0.0)
+            a = StartAnalysis(st, "quasi_stable_two_point", [], None, [], np.zeros((0, 3)), view)
+            a.restoring, a.agree = True, i == 0
+            out.append(a)
+        return summarise(out)
+
+    monkeypatch.setattr(answer, "run_sweep", fake_sweep)
+    table = {k: v for k, v in BASE.items() if k != "start"} | {"sweep": {"roll_deg": [1.0, 6.0]}}
+    sol = answer.solve_thread(fd.io.problem_from_table(table, "."))
+    assert sol.result.headline.endswith("disagrees with the geometric state on 1")

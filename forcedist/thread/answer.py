@@ -168,6 +168,9 @@ def solve_thread(problem: ThreadProblem, executor: Any = None, progress: bool = 
             f"{frac['quasi_stable_two_point']:.0%}, "
             f"unstable two-point {frac['unstable_two_point']:.0%})"
         )
+        disagree = sum(not a.agree for a in res.starts)
+        if disagree:
+            head += f"; the force view disagrees with the geometric state on {disagree}"
         decided = all(_decided(a) for a in res.starts)
         result = ThreadResult("sweep", None, res, head)
         return Solution(
