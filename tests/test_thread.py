@@ -777,8 +777,9 @@ def test_unstable_two_point_pivot_twist_is_a_certificate(rh):
     for g in dual_vectors(layout, cert):  # G_iᵀ y in every dual cone
         assert in_dual_cone(g, MU, None, ConeSpec(), 1e-9 * np.linalg.norm(cert.y))
     assert float(cert.y @ load) > 0
-    # why no quasi-stable state: the two-contact axis passes below the centre of mass, so
-    # z_c is least only after turning about 180° minus the tilt (docs/design.md §33)
+    # about this stage's fixed axis, which passes below the centre of mass, z_c is least only
+    # after turning about 180° minus the tilt; a quasi-stable stop of the rolling search comes
+    # from its rolled path, whose axis moves with the pivots (docs/design.md §33)
     assert _com_min_angle(stage.com, c1.point, axis) > math.pi / 2
     view = fv.two_point_view(st, MU)
     assert not view.held and view.axis_moment == pytest.approx(
