@@ -90,3 +90,25 @@ def test_sweep_headline_reports_force_view_disagreements(monkeypatch):
     table = {k: v for k, v in BASE.items() if k != "start"} | {"sweep": {"roll_deg": [1.0, 6.0]}}
     sol = answer.solve_thread(fd.io.problem_from_table(table, "."))
     assert sol.result.headline.endswith("disagrees with the geometric state on 1")
+
+
+def test_a_nut_thinner_than_a_lead_and_a_countersink_inside_the_bore_are_refused():
+    """Input gaps of the review: a nut whose thread below the countersink is shorter than one
+    lead (answered ``no_contact`` before) and a countersink smaller than the bore (silently
+    none before) are input errors naming their keys; 0 still means no countersink.
+    """
+    from dataclasses import replace
+
+    from forcedist.thread.geometry import ThreadGeometry
+    from forcedist.thread.iso import parse_size
+
+    geo = ThreadGeometry.iso(parse_size("M8x1.25"))
+    with pytest.raises(InputError) as err:
+        replace(geo, height=1e-5, countersink=0.0)
+    assert err.value.field == "nut.height"
+    thin = geo.lead - geo.countersink_depth  # just one lead of thread below the countersink
+    assert replace(geo, height=thin * 1.001).height > 0
+    with pytest.raises(InputError) as err:
+        replace(geo, countersink=0.5 * 2 * geo.r_nut_crest)
+    assert err.value.field == "nut.countersink"
+    assert replace(geo, countersink=0.0).countersink_depth == 0.0
