@@ -92,10 +92,9 @@ def test_sweep_headline_reports_force_view_disagreements(monkeypatch):
     assert sol.result.headline.endswith("disagrees with the geometric state on 1")
 
 
-def test_a_nut_thinner_than_a_lead_and_a_countersink_inside_the_bore_are_refused():
-    """Input gaps of the review: a nut whose thread below the countersink is shorter than one
-    lead (answered ``no_contact`` before) and a countersink smaller than the bore (silently
-    none before) are input errors naming their keys; 0 still means no countersink.
+def test_a_nut_thinner_than_a_lead_is_refused():
+    """Input gap of the review: a nut whose thread below the countersink is shorter than one
+    lead (answered ``no_contact`` before) is an input error naming ``nut.height``.
     """
     from dataclasses import replace
 
@@ -108,7 +107,5 @@ def test_a_nut_thinner_than_a_lead_and_a_countersink_inside_the_bore_are_refused
     assert err.value.field == "nut.height"
     thin = geo.lead - geo.countersink_depth  # just one lead of thread below the countersink
     assert replace(geo, height=thin * 1.001).height > 0
-    with pytest.raises(InputError) as err:
-        replace(geo, countersink=0.5 * 2 * geo.r_nut_crest)
-    assert err.value.field == "nut.countersink"
-    assert replace(geo, countersink=0.0).countersink_depth == 0.0
+    # a countersink no wider than the bore is none, as documented
+    assert replace(geo, countersink=geo.r_nut_crest).countersink_depth == 0.0

@@ -82,13 +82,6 @@ class ThreadGeometry:
             raise InputError("bolt.chamfer", "leaves no bolt tip (chamfer too long)", self.chamfer)
         if self.length <= self.chamfer:
             raise InputError("bolt.length", "must exceed the chamfer", self.length)
-        if 0.0 < self.countersink < 2.0 * self.r_nut_crest:
-            raise InputError(
-                "nut.countersink",
-                "must be 0 (none) or at least the nut's minor diameter "
-                f"{2.0 * self.r_nut_crest:.4g} m (a smaller cone lies inside the bore)",
-                self.countersink,
-            )
         if -self.countersink_depth >= self.height:
             raise InputError(
                 "nut.countersink",
