@@ -505,6 +505,20 @@ def test_layout_maps_equal_the_per_atom_construction():
     assert kinds == {True, False}
 
 
+def assert_same_program(got, want) -> None:
+    """``got`` and ``want`` have the same ``A`` and ``P`` (type, shape, CSC arrays and their
+    dtypes, entry for entry), ``b``, cones and row names.
+    """
+    for name in ("A", "P"):
+        g, w = getattr(got, name), getattr(want, name)
+        assert type(g) is type(w) and g.shape == w.shape
+        for part in ("indices", "indptr", "data"):
+            assert getattr(g, part).dtype == getattr(w, part).dtype
+            np.testing.assert_array_equal(getattr(g, part), getattr(w, part))
+    np.testing.assert_array_equal(got.b, want.b)
+    assert got.cones == want.cones and got.rows == want.rows
+
+
 def _generic_min_norm(lay: Layout):
     """``MinNorm``'s program through the ``ProgramBuilder`` (the general route)."""
     from forcedist.conic import ProgramBuilder, diagonal_csc
@@ -546,15 +560,8 @@ def test_point_programs_equal_the_builders():
         got = get_objective("min_norm").build(lay, {})
         want = _generic_min_norm(lay)
         covered += lay.point_admissible() is not None
-        for name in ("A", "P"):
-            g, w = getattr(got, name), getattr(want, name)
-            assert type(g) is type(w) and g.shape == w.shape
-            for part in ("indices", "indptr", "data"):
-                assert getattr(g, part).dtype == getattr(w, part).dtype
-                np.testing.assert_array_equal(getattr(g, part), getattr(w, part))
-        np.testing.assert_array_equal(got.b, want.b)
+        assert_same_program(got, want)
         np.testing.assert_array_equal(got.q, want.q)
-        assert got.cones == want.cones and got.rows == want.rows
         assert got.tolerance == want.tolerance and got.scale == want.scale
     assert 4 <= covered < len(problems)
 

@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 import strategies as strat
 from test_dual_newton import _loads
-from test_performance_lean import _generic_min_norm, _ring
+from test_performance_lean import _generic_min_norm, _ring, assert_same_program
 
 import forcedist as fd
 from forcedist.contacts import Atom, new_atom
@@ -104,14 +104,7 @@ def test_point_programs_equal_the_builders_on_mixed_layouts():
             kinds.update({type(c).__name__ for c in lay.contacts})
         got = get_objective("min_norm").build(lay, {})
         want = _generic_min_norm(lay)
-        for name in ("A", "P"):
-            g, w = getattr(got, name), getattr(want, name)
-            assert type(g) is type(w) and g.shape == w.shape
-            for part in ("indices", "indptr", "data"):
-                assert getattr(g, part).dtype == getattr(w, part).dtype
-                np.testing.assert_array_equal(getattr(g, part), getattr(w, part))
-        np.testing.assert_array_equal(got.b, want.b)
-        assert got.cones == want.cones and got.rows == want.rows
+        assert_same_program(got, want)
     assert 10 <= taken < 120
     assert {"PointContact", "SurfaceContact"} <= set(kinds)
 

@@ -140,24 +140,31 @@ def min_norm_case(file: str, repeat: int) -> list[BenchRow]:
 
 
 def _cvxpy_rows(problem, case: str, cycle, repeat: int) -> list[BenchRow]:
-    with optional_import("cvxpy", CVXPY_BASELINES):
-        import cvxpy as cp
+    dpp_solve = _dpp_call(problem, cycle)  # (MissingExtraError without cvxpy)
 
     def rebuilt():
         p = _cvxpy_problem(problem, cycle())
         p.solve(solver="CLARABEL")
 
-    param = cp.Parameter(6)
-    dpp = _cvxpy_problem(problem, param)
-
-    def dpp_solve():
-        param.value = cycle()
-        dpp.solve(solver="CLARABEL")
-
     return [
         row(case, "cvxpy DPP (parameters)", time_calls(dpp_solve, max(repeat // 4, 5))),
         row(case, "cvxpy rebuilt each call", time_calls(rebuilt, max(repeat // 10, 5))),
     ]
+
+
+def _dpp_call(problem, nxt: Callable[[], np.ndarray]) -> Callable[[], object]:
+    """A call of cvxpy with the load a ``Parameter`` (DPP: canonicalised once) set to ``nxt()``."""
+    with optional_import("cvxpy", CVXPY_BASELINES):
+        import cvxpy as cp
+
+    param = cp.Parameter(6)
+    dpp = _cvxpy_problem(problem, param)
+
+    def call():
+        param.value = nxt()
+        return dpp.solve(solver="CLARABEL")
+
+    return call
 
 
 def _qpsolvers_row(problem, case: str, cycle, repeat: int) -> BenchRow:
@@ -316,22 +323,11 @@ def _dpp_rows(problem, case: str, loads: list, off: Distributor, repeat: int) ->
     """
     from ..bench.timing import against, time_interleaved
 
-    with optional_import("cvxpy", CVXPY_BASELINES):
-        import cvxpy as cp
-
-    param = cp.Parameter(6)
-    dpp = _cvxpy_problem(problem, param)
-    nxt, nxd = _cycle(loads), _cycle(loads)
-
-    def call():
-        param.value = nxd()
-        return dpp.solve(solver="CLARABEL")
-
-    n = max(repeat // 4, 10)
     fns: dict[str, Callable[[], object]] = {
-        "off": functools.partial(_next_solve, off, nxt),
-        "dpp": call,
+        "off": functools.partial(_next_solve, off, _cycle(loads)),
+        "dpp": _dpp_call(problem, _cycle(loads)),
     }
+    n = max(repeat // 4, 10)
     t = time_interleaved(fns, n, block=10)
     mine = row(case, "Distributor.solve fast_path=False [miss, blocks of 10]", t["off"])
     peer = row(case, "cvxpy DPP (speed-up of Distributor, fast off)", t["dpp"])

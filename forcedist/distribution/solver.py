@@ -120,14 +120,7 @@ def solve_distribution(
         polisher = _polisher(kept, name) if polish == "dual-newton" else None
         if polisher is not None:
             start = START_GAP if solver is None and not solver_options else None
-            if start is not None:
-                if kept.start_scaling is None:
-                    kept.start_scaling = KeptScaling(kept.program, uniform=True)
-                sc = kept.start_scaling
-            else:
-                if kept.scaling is None:
-                    kept.scaling = KeptScaling(kept.program)
-                sc = kept.scaling
+            sc = kept.equilibration(uniform=start is not None)
             lean = None if start is None else backend.start_duals(program, sc, kept.eq, start)
             if isinstance(lean, tuple):  # (the solver's equilibrium duals alone)
                 lam0, refused = lean
@@ -142,9 +135,7 @@ def solve_distribution(
                 refused = raw.solve_time_s or 0.0
             if sol is not None:
                 return sol
-        if kept.scaling is None:
-            kept.scaling = KeptScaling(kept.program)
-        raw = backend.solve_kept(program, kept.scaling)
+        raw = backend.solve_kept(program, kept.equilibration())
         if name in FAST_OBJECTIVES:  # (its Solution kernel made on first use)
             solved = kept.solved
             if solved is None:
@@ -186,6 +177,20 @@ class _Structure:
     start_scaling: KeptScaling | None = None
     solved: SolvedKernel | None = None
     newton: Any = None  # the dual Newton route's NewtonKernel, False where it does not apply
+
+    def equilibration(self, uniform: bool = False) -> KeptScaling:
+        """The kept scaling of :attr:`program`, made on first use.
+
+        Ruiz (:attr:`scaling`), or ``uniform`` for the loose start (:attr:`start_scaling`,
+        docs/design.md §30.7).
+        """
+        if uniform:
+            if self.start_scaling is None:
+                self.start_scaling = KeptScaling(self.program, uniform=True)
+            return self.start_scaling
+        if self.scaling is None:
+            self.scaling = KeptScaling(self.program)
+        return self.scaling
 
 
 _STRUCTURES: list[_Structure] = []
