@@ -36,10 +36,10 @@ from .states import (
     Start,
     StartAnalysis,
     _com_min_angle,
-    _curvature,
     _finish,
     _free_view,
     _two_point_axis,
+    level_state,
     load_of,
 )
 
@@ -104,9 +104,7 @@ def analyse_start(
     # step 3: rotate about the two-contact axis
     axis, level = _two_point_axis(c1, c2, com, F, geo.pitch)
     if level:
-        # dz/dφ = 0: the second derivative decides
-        restoring = _curvature(com, c1.point, axis) > 0
-        state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+        state, restoring = level_state(com, c1.point, axis)
         history.append(Stage(state, [c1, c2], com))
         res = _finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
         res.restoring, res.pivot = restoring, (c1.point, axis)

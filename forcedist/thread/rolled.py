@@ -22,9 +22,9 @@ from .states import (
     StartAnalysis,
     _com_min_angle,
     _com_path,
-    _curvature,
     _finish,
     _two_point_axis,
+    level_state,
 )
 from .valleys import LINE_VALLEY
 
@@ -113,9 +113,7 @@ def _rolling_search(
         com = pose.apply(com_b)
         axis, level = _two_point_axis(c1, c2, com, F, geo.pitch)
         if level:
-            # dz/dφ = 0: the second derivative decides
-            restoring = _curvature(com, c1.point, axis) > 0
-            state = "quasi_stable_two_point" if restoring else "unstable_two_point"
+            state, restoring = level_state(com, c1.point, axis)
             history.append(Stage(state, [c1, c2], com))
             res = _checked_finish(searcher, start, state, [c1, c2], pose, history, path, F, mu)
             return _set(res, restoring, (c1.point, axis))

@@ -198,6 +198,16 @@ def _curvature(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:
     return -float(vperp[2])  # d²z/dφ² at φ = 0
 
 
+def level_state(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> tuple[str, bool]:
+    """The two-point state where ``dz/dφ = 0`` about ``axis``: its second derivative decides.
+
+    Returns the state (``"quasi_stable_two_point"`` at a minimum of the centre of mass's
+    height, else ``"unstable_two_point"``) and whether the moment about the axis restores.
+    """
+    restoring = _curvature(com, centre, axis) > 0
+    return ("quasi_stable_two_point" if restoring else "unstable_two_point"), restoring
+
+
 def _free_view(F: np.ndarray) -> fv.ForceView:
     return fv.ForceView(False, np.zeros((0, 3)))
 
