@@ -264,17 +264,20 @@ class Scaling:
             or terms[3] != hint
         ):
             terms = self._zero_terms(hint)
-        floor, idx, rz = terms[4], terms[5], terms[6]
+        floor, rz = terms[4], terms[6]
         if rz is not None:  # a few zero rows: the same products and maximum on floats
             top = total = 0.0
-            for r, value in zip(rz, b.take(idx).tolist(), strict=True):
+            for r, value in zip(rz, b[terms[7]].tolist(), strict=True):
                 a = abs(r * value)
                 total += a
                 if a > top:
                     top = a
-            top = max(top, floor)
-            if math.isfinite(total) and top > 0 and math.isfinite(top):
-                return min(max(top, BETA_LIMITS[0]), BETA_LIMITS[1])
+            if floor > top:
+                top = floor
+            # (a NaN or infinite product, or an overflowing sum, leaves it to numpy below)
+            if total - total == 0.0 and top > 0.0 and top - top == 0.0:
+                lo, hi = BETA_LIMITS
+                return hi if top > hi else (lo if top < lo else top)
         eb = np.abs(self.row * b)
         biggest = np.maximum.reduce  # (ndarray.max, with its Python wrapper, costs more)
         zero = eb[self.zero_rows]
@@ -295,18 +298,22 @@ class Scaling:
         floor = hint / float(self.col.max()) if hint and self.col.size else 0.0
         idx = np.flatnonzero(self.zero_rows)
         rz = self.row[idx].tolist() if 0 < idx.size <= FEW_ZERO_ROWS else None
-        terms = (self.row, self.zero_rows, self.col, hint, floor, idx, rz)
+        # the zero rows as a slice where they are contiguous (a view costs less than take)
+        run = idx.size and int(idx[-1]) - int(idx[0]) + 1 == idx.size
+        pick = slice(int(idx[0]), int(idx[-1]) + 1) if run else idx
+        terms = (self.row, self.zero_rows, self.col, hint, floor, idx, rz, pick)
         object.__setattr__(self, "_zero_terms", terms)
         return terms
 
-    def with_rhs(self, program: ConicProgram) -> Scaling:
+    def with_rhs(self, program: ConicProgram, quadratic: bool | None = None) -> Scaling:
         """The same ``D``, ``E`` with ``β`` (and ``c``) refreshed for ``program``'s data.
 
         ``c β²`` is kept where ``P ≠ 0``, so that the scaled ``P̃`` stays unchanged; for a
-        linear objective ``c`` renormalises ``q̃``.
+        linear objective ``c`` renormalises ``q̃``.  ``quadratic``: whether ``P`` stores
+        any entry, when the caller knows (else read from ``P``).
         """
         beta = self._beta(program.b, program.scale)
-        if program.P.nnz:
+        if program.P.nnz if quadratic is None else quadratic:
             cost = self.cost * self.beta**2 / beta**2
         else:
             cost = _cost(0.0, beta * self.col * program.q)

@@ -401,6 +401,8 @@ class ScaledPersistent(PersistentSolver):
         sc = self._scaling
         self._dd = sc.p_factors(program.P) / (sc.cost * sc.beta**2)  # D_i D_j per nonzero
         self._q_zero = not program.q.any()  # (a zero q scales to zero: never re-sent)
+        self._quadratic = bool(program.P.nnz)  # (with_rhs: unchanged by new values)
+        self._row_of: tuple | None = None  # (E, rows, E[rows] as floats) of multipliers
 
     def update(self, A=None, b=None, q=None, P=None) -> None:
         """As :meth:`PersistentSolver.update`.
@@ -494,7 +496,7 @@ class ScaledPersistent(PersistentSolver):
         ``P`` only where their scaled values change (``q ≠ 0``, or ``c β²`` moved by rounding).
         """
         program = self.program
-        sc = self._scaling = old.with_rhs(program)
+        sc = self._scaling = old.with_rhs(program, self._quadratic)
         kwargs: dict[str, np.ndarray] = {"b": sc.b(program.b)}
         if sc.cost * sc.beta != old.cost * old.beta and not self._q_zero:
             kwargs["q"] = sc.q(program.q)
@@ -524,8 +526,13 @@ class ScaledPersistent(PersistentSolver):
         if z is None:
             return None, elapsed
         sc = self._scaling
-        y = sc.row[rows] * np.asarray(z, dtype=float) / (sc.cost * sc.beta)
-        return (y if all(map(math.isfinite, y.tolist())) else None), elapsed
+        kept = self._row_of
+        if kept is None or kept[0] is not sc.row or kept[1] != rows:
+            kept = self._row_of = (sc.row, rows, sc.row[rows].tolist())
+        # E z / (c beta) on floats: numpy's products and quotients, entry for entry
+        cb = sc.cost * sc.beta
+        y = [e * v / cb for e, v in zip(kept[2], z, strict=True)]
+        return (np.array(y) if all(map(math.isfinite, y)) else None), elapsed
 
     def solve(self) -> RawResult:
         """The answer of :attr:`program` in its own units, polished (:func:`refined`).

@@ -137,6 +137,7 @@ class Distributor:
         self.cone_check: ConeCheck | None = None
         self.last_route = ""
         self._newton_missed = False  # the dual Newton route failed on this call's load
+        self._kept_rhs = False  # (set by _prepare_newton)
         self.kkt_cache = KKTCache()
         self._x_ref = np.zeros(self.layout.nx)
         self._program: ConicProgram | None = None
@@ -194,6 +195,14 @@ class Distributor:
             self._polisher = NewtonKernel.of(self.layout, None, name)
         if self._persistent is not None:
             self._persistent.loosen(self._start if self._polisher is not None else None)
+        # a new load alone changes only the equilibrium rows of the kept program's b (a
+        # plain objective; not a robot stance's closed form, which :meth:`solve` tries first)
+        self._kept_rhs = (
+            self._persistent is not None
+            and self._program is not None
+            and plain
+            and not (self._kernel is None and self.least_norm is not None)
+        )
 
     def _load(self, wrench: Any) -> np.ndarray:
         """The new load (a copy: a lazily filled Solution keeps it), validated."""
@@ -248,12 +257,15 @@ class Distributor:
         w = self._load(wrench)
         self._newton_missed = False
         moved = positions is not None or normals is not None
-        if not moved and self._kernel is not None:
-            # the closed form needs only the load: try it before touching the program
+        if not moved:
             self.layout = self.layout.with_wrench(w)
-            sol = self._lean()
-            if sol is not None:
-                return sol
+            if self._kernel is not None:
+                # the closed form needs only the load: try it before touching the program
+                sol = self._lean()
+                if sol is not None:
+                    return sol
+            if self._kept_rhs:  # only the equilibrium rows of b change
+                return self._kept_load(w)
         n = self.layout.n
         if moved:
             P = None if positions is None else v.matrix("positions", positions, n, 3)
@@ -266,8 +278,8 @@ class Distributor:
                 self.problem = self.problem.replace(contacts=contacts)
             except InputError as err:
                 raise InputError(err.field, err.message, err.value) from None
-        self.layout = Layout(self.problem, wrench=w) if moved else self.layout.with_wrench(w)
         if moved:
+            self.layout = Layout(self.problem, wrench=w)
             self.kkt_cache.clear()
         if self._state is not None and moved:
             self._state = self.objective.prepare(self.layout, self.backend, self.options)
@@ -310,29 +322,7 @@ class Distributor:
             self.last_route = "solver"
             if stale:  # the new load reaches the solver only when it runs
                 self._persistent.update_values(b=self._program.b)
-            # polished by dual Newton from the solver's multipliers where it applies (not
-            # after the dual Newton route itself failed on this load): the active-set
-            # polish, on a second solve, only when that answer is not certified
-            polisher = None if self._newton_missed else self._polisher
-            refused = 0.0  # [s] the solve whose answer the polish did not certify
-            if polisher is not None:  # (the solver's multipliers are all it needs)
-                lam0, elapsed = self._persistent.multipliers(self._program.rows["equilibrium"])
-                if lam0 is not None:
-                    sol = polisher.polish_from(self.layout, lam0, elapsed, self.backend)
-                    if sol is not None:
-                        return sol
-                refused = elapsed
-            raw = self._full_solve()
-            if self._solved is not None:  # a verified optimum from a template
-                sol = self._solved.solution(self.layout, raw, self._program, self.backend)
-                if sol is not None:
-                    return after_refusal(sol, polisher is not None, refused)
-            outcome = outcome_from(raw, self.layout, recover=self._recover)
-            self._duals = EquilibriumDuals(equilibrium_duals(self._program, raw))
-            sol = gated_solution(
-                self.layout, self.backend, outcome, name, self._resolve, self._duals
-            )
-            return after_refusal(sol, polisher is not None, refused)
+            return self._solver_answer()
         self.last_route = "solver"
         if self._state is not None:
             # an objective that prepares state accepts it in run (Objective.prepare)
@@ -341,6 +331,54 @@ class Distributor:
         else:
             outcome = self.objective.run(self.layout, self.backend, self.options)
         return gated_solution(self.layout, self.backend, outcome, name)
+
+    def _kept_load(self, w: np.ndarray) -> Solution:
+        """:meth:`solve` of a new load ``w`` alone on the kept program (``_kept_rhs``)."""
+        program, persistent = self._program, self._persistent
+        if program is None or persistent is None:
+            raise SolverError("no persistent program to solve")
+        b = program.b.copy()  # a new array: the solver keeps the old one
+        b[program.rows["equilibrium"]] = -w
+        program.b = b
+        self.last_route = "solver"
+        persistent.update_values(b=b)
+        return self._solver_answer()
+
+    def _solver_answer(self) -> Solution:
+        """The kept solver's verified answer for :attr:`layout` (its program up to date).
+
+        Polished by dual Newton from the solver's multipliers where it applies (not after
+        the dual Newton route itself failed on this load): the active-set polish, on a
+        second solve, only when that answer is not certified.
+        """
+        persistent, program = self._persistent, self._program
+        if persistent is None or program is None:
+            raise SolverError("no persistent program to solve")
+        polisher = None if self._newton_missed else self._polisher
+        refused = 0.0  # [s] the solve whose answer the polish did not certify
+        if polisher is not None:  # (the solver's multipliers are all it needs)
+            lam0, elapsed = persistent.multipliers(program.rows["equilibrium"])
+            if lam0 is not None:
+                sol = polisher.polish_from(self.layout, lam0, elapsed, self.backend)
+                if sol is not None:
+                    return sol
+            refused = elapsed
+        raw = self._full_solve()
+        if self._solved is not None:  # a verified optimum from a template
+            sol = self._solved.solution(self.layout, raw, program, self.backend)
+            if sol is not None:
+                return after_refusal(sol, polisher is not None, refused)
+        outcome = outcome_from(raw, self.layout, recover=self._recover)
+        self._duals = EquilibriumDuals(equilibrium_duals(program, raw))
+        sol = gated_solution(
+            self.layout,
+            self.backend,
+            outcome,
+            self.problem.objective.name,
+            self._resolve,
+            self._duals,
+        )
+        return after_refusal(sol, polisher is not None, refused)
 
     def _full_solve(self) -> RawResult:
         """The kept solver's answer at its usual tolerances, with the active-set polish.
