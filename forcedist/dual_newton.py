@@ -569,6 +569,9 @@ class OneResult:
         Newton iterations taken.
     gap
         Relative complementarity ``Σ x_k·z_k / p(x)``.
+    x_list
+        ``x`` as a list of Python floats where the method had it (``x.tolist()``), else
+        ``None``.
     """
 
     x: np.ndarray
@@ -576,6 +579,7 @@ class OneResult:
     residual: np.ndarray
     iterations: int
     gap: float
+    x_list: list[float] | None = None
 
 
 class _One:
@@ -765,4 +769,4 @@ def _iterate_one(
     gap = xz / p
     if not abs(gap) <= GAP_RTOL or not all(map(math.isfinite, lam.tolist())):
         return None
-    return OneResult(np.array(X), lam, g, it, gap)
+    return OneResult(np.array(X), lam, g, it, gap, X)

@@ -611,10 +611,17 @@ class QuickGate:
         self._gf = float(np.sqrt((Gd[:3] ** 2).sum())) if Gd.size else 0.0
         self._gm = float(np.sqrt((Gd[3:] ** 2).sum())) if Gd.size else 0.0
 
-    def passes(self, x: np.ndarray, w: np.ndarray, r: np.ndarray | None = None) -> bool:
+    def passes(
+        self,
+        x: np.ndarray,
+        w: np.ndarray,
+        r: np.ndarray | None = None,
+        x_list: list[float] | None = None,
+    ) -> bool:
         """Whether the gate certainly passes on ``x`` (nx,) under load ``w`` (6,).
 
-        ``r``: ``G x + w`` when the caller has it.
+        ``r``: ``G x + w`` when the caller has it; ``x_list``: ``x.tolist()`` when the
+        caller has it.
         """
         if not self.points:
             return False
@@ -628,6 +635,8 @@ class QuickGate:
             r3 * r3 + r4 * r4 + r5 * r5,
             w0 * w0 + w1 * w1 + w2 * w2,
             w3 * w3 + w4 * w4 + w5 * w5,
+            None,
+            x_list,
         )
 
     def residual_tolerance(
@@ -672,12 +681,20 @@ class QuickGate:
         return rows[0], rows[1], rows[2]
 
     def passes_norms(
-        self, x: np.ndarray, rf: float, rm: float, wf: float, wm: float, xx: float | None = None
+        self,
+        x: np.ndarray,
+        rf: float,
+        rm: float,
+        wf: float,
+        wm: float,
+        xx: float | None = None,
+        x_list: list[float] | None = None,
     ) -> bool:
         """:meth:`passes` from the squared norms of the residual's and the load's parts.
 
         ``rf, rm``: ``||r_F||², ||r_M||²`` of ``r = G x + w``; ``wf, wm``: ``||w_F||²,
-        ||w_M||²``; ``xx``: ``x @ x`` when the caller has it.  Rounding-safe: the residual
+        ||w_M||²``; ``xx``: ``x @ x`` and ``x_list``: ``x.tolist()`` when the caller has
+        them.  Rounding-safe: the residual
         tests leave room for the rounding difference between the caller's ``r`` and the
         gate's, and a relative ``QUICK_SLACK`` for the gate's divisions and norms.
         """
@@ -687,7 +704,7 @@ class QuickGate:
         if tol is None:
             return False
         if self._mus is not None:
-            return self._cones_small(x, tol)
+            return self._cones_small(x, tol, x_list)
         X = x.reshape(-1, 3)
         r = np.hypot(X[:, 0], X[:, 1])
         mfn = self.mu * X[:, 2]
@@ -704,14 +721,15 @@ class QuickGate:
                 return False
         return True
 
-    def _cones_small(self, x: np.ndarray, tol: float) -> bool:
+    def _cones_small(self, x: np.ndarray, tol: float, xl: list[float] | None = None) -> bool:
         """The cone and bound half of :meth:`passes_norms` on Python floats (a few atoms).
 
         ``math.hypot`` and numpy's may differ by an ulp or two: each tangential norm is
         taken ``1 + 16 eps`` larger, so that a pass here implies the numpy test's (every
-        comparison is monotone in that norm).
+        comparison is monotone in that norm).  ``xl``: ``x.tolist()`` when the caller has it.
         """
-        xl = x.tolist()
+        if xl is None:
+            xl = x.tolist()
         hyp = math.hypot
         inside = True
         signed = True

@@ -497,14 +497,12 @@ class ScaledPersistent(PersistentSolver):
         """
         program = self.program
         sc = self._scaling = old.with_rhs(program, self._quadratic)
-        kwargs: dict[str, np.ndarray] = {"b": sc.b(program.b)}
+        q = P = None
         if sc.cost * sc.beta != old.cost * old.beta and not self._q_zero:
-            kwargs["q"] = sc.q(program.q)
+            q = sc.q(program.q)
         if sc.cost * sc.beta**2 != old.cost * old.beta**2:
-            kwargs["P"] = (
-                np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
-            )
-        self._inner.update_values(**kwargs)
+            P = np.asarray(program.P.data, dtype=float) * self._dd * (sc.cost * sc.beta**2)
+        self._inner.update_values(b=sc.b(program.b), q=q, P=P)
 
     def loosen(self, gap: float | None) -> None:
         """As :meth:`PersistentSolver.loosen`, passed on to the inner solver."""

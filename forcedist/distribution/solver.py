@@ -496,14 +496,22 @@ class ClosedFormKernel:
             return None
         mfn, t1, t2 = gate_rows
         na = mfn.shape[0]
-        # Y = S x: tails (program's, then the gate's), the same for the second tail
-        # component, the heads (program's s_0, the gate's mu fn), G x, the forces
-        S = np.vstack([self.Gd, rows[k : 2 * k], t1, rows[2 * k :], t2, rows[:k], mfn, self.force])
         m = k + na
+        # Y = S x: G x, then per cone (the program's, then the gate's) its first and second
+        # tail component and its head (the program's s_0, the gate's mu fn), the forces
+        cones = np.stack(
+            [
+                np.vstack([rows[k : 2 * k], t1]),
+                np.vstack([rows[2 * k :], t2]),
+                np.vstack([rows[:k], mfn]),
+            ],
+            axis=1,
+        ).reshape(3 * m, -1)
+        S = np.vstack([self.Gd, cones, self.force])
         scale = np.concatenate([np.full(k, 1.0 + 4.0 * EPS), np.ones(na)])
         # math.hypot and numpy's hypot may differ by an ulp or two: on the Python route the
         # gate's tails get 1 + 16 eps, so that a pass implies numpy's hypot <= mu fn
-        factors = [1.0 + 4.0 * EPS] * k + [1.0 + 16.0 * EPS] * na
+        factors = (1.0 + 4.0 * EPS, 1.0 + 16.0 * EPS)
         # a program cone missed by more than CLEAR_MISS (rows' size + C) ||x|| is missed by
         # the general test too (its products differ from these by rounding only)
         size = np.linalg.norm(rows[:k], axis=1) + np.linalg.norm(rows[k : 2 * k], axis=1)
@@ -528,26 +536,24 @@ class ClosedFormKernel:
             if f.small:  # a few cones: Python floats cost less than numpy calls
                 yl = Y.tolist()
                 hyp = math.hypot
-                clear = thr - f.clear * X
-                for j, (a, b, h, c) in enumerate(
-                    zip(
-                        yl[6 : 6 + m],
-                        yl[6 + m : 6 + 2 * m],
-                        yl[6 + 2 * m : 6 + 3 * m],
-                        f.factors,
-                        strict=True,
-                    )
-                ):
+                c, cg = f.factors
+                mid = 6 + 3 * f.k
+                it = iter(yl[6:mid])  # the program's cones: (tail, tail, head) each
+                for a, b, h in zip(it, it, it, strict=False):
                     slack = h - hyp(a, b) * c
                     if not slack >= thr:
-                        if j < f.k and slack < clear:  # a clear miss of a program cone
+                        if slack < thr - f.clear * X:  # a clear miss of a program cone
                             return None
+                        return self._solve(layout, start)
+                it = iter(yl[mid : 6 + 3 * m])  # the gate's
+                for a, b, h in zip(it, it, it, strict=False):
+                    if not h - hyp(a, b) * cg >= thr:
                         return self._solve(layout, start)
                 g0, g1, g2, g3, g4, g5 = yl[:6]
             else:
-                T = np.hypot(Y[6 : 6 + m], Y[6 + m : 6 + 2 * m])
+                T = np.hypot(Y[6 : 6 + 3 * m : 3], Y[7 : 6 + 3 * m : 3])
                 T *= f.scale
-                D = Y[6 + 2 * m : 6 + 3 * m] - T
+                D = Y[8 : 6 + 3 * m : 3] - T
                 if not float(D.min()) >= thr:
                     return self._solve(layout, start)
                 g0, g1, g2, g3, g4, g5 = Y[:6].tolist()
@@ -625,11 +631,12 @@ class ClosedFormKernel:
 class _Fused:
     """:class:`ClosedFormKernel`'s one-product test (docs/design.md §30.3).
 
-    ``x = Kn w``; ``Y = S x`` stacks ``G x``, the first tail components of the program's
-    ``k`` cones and of the gate's atoms (``m`` rows), the second ones, the heads (``s_0``,
-    ``mu fn``) and the forces.  ``scale``: ``1 + 4 eps`` on the program's tails, 1 on
-    the gate's (numpy's hypot, as the gate's own); ``factors``: the same on the route of
-    Python floats (``small``: ``m <= SMALL_CONES``), ``1 + 16 eps`` on the gate's; every
+    ``x = Kn w``; ``Y = S x`` stacks ``G x``, then for each of the program's ``k`` cones
+    and the gate's atoms (``m`` in all) its first and second tail component and its head
+    (``s_0``, ``mu fn``), then the forces.  ``scale``: ``1 + 4 eps`` on the program's
+    tails, 1 on the gate's (numpy's hypot, as the gate's own); ``factors``: the program's
+    and the gate's on the route of Python floats (``small``: ``m <= SMALL_CONES``),
+    ``1 + 4 eps`` and ``1 + 16 eps``; every
     head must exceed its scaled tail norm by the program's threshold ``E + C ||x||``
     (:class:`~.fastpath._LeanTest`), the gate's heads too (the gate asks for 0: a point
     this refuses goes to the general test).  ``k``: the program's cones (the first ``k`` of
@@ -642,7 +649,7 @@ class _Fused:
     m: int
     k: int
     scale: np.ndarray
-    factors: list[float]
+    factors: tuple[float, float]
     small: bool
     E: float
     C: float
@@ -1258,7 +1265,7 @@ class NewtonKernel:
             return None
         x = res.x
         adm = None
-        if not self.gate.passes(x, w, res.residual):
+        if not self.gate.passes(x, w, res.residual, res.x_list):
             adm = admissibility(layout, x)
             if not adm.passed:
                 return None
