@@ -731,20 +731,17 @@ class QuickGate:
         if xl is None:
             xl = x.tolist()
         hyp = math.hypot
-        inside = True
-        signed = True
-        excess = True
-        for a, b, fn, mu in zip(xl[0::3], xl[1::3], xl[2::3], self._mus or (), strict=True):
-            r = hyp(a, b) * _PAD
-            mfn = mu * fn
-            if not r <= mfn:
-                inside = False
-            if not fn >= 0.0:
-                signed = False
-            if not r - mfn + CONE_ROUNDING * (r + mfn) <= tol:
-                excess = False
-        if not inside and not (signed and excess):
-            return False
+        mus = self._mus or ()
+        for a, b, fn, mu in zip(xl[0::3], xl[1::3], xl[2::3], mus, strict=True):
+            if not hyp(a, b) * _PAD <= mu * fn:
+                # an atom outside (by rounding, on its boundary): every atom must then have
+                # fn >= 0 and an excess within the threshold
+                for a, b, fn, mu in zip(xl[0::3], xl[1::3], xl[2::3], mus, strict=True):
+                    r = hyp(a, b) * _PAD
+                    mfn = mu * fn
+                    if not (fn >= 0.0 and r - mfn + CONE_ROUNDING * (r + mfn) <= tol):
+                        return False
+                break
         if not self.bounds_free:
             val = self.M @ x
             if not bool(((val >= self.lo) & (val <= self.hi)).all()):

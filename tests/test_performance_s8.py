@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import strategies as strat
 from conftest import PROBLEMS, ci_examples
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_dual_newton import _loads, _stance
 from test_performance_hit import _GENERAL, _fused_only
@@ -291,3 +291,50 @@ def test_the_new_load_route_keeps_statuses_routes_and_refusals(polish, kind):
                 assert got.x is None or got.status != "optimal"
         with pytest.raises(InputError):
             d.solve(wrench=np.array([np.nan, 0, 0, 0, 0, 0]))
+
+
+def _cones_small_reference(gate: QuickGate, x: np.ndarray, tol: float) -> bool:
+    """``QuickGate._cones_small`` as it was: one pass with three flags."""
+    from forcedist.verify import _PAD, CONE_ROUNDING
+
+    xl = x.tolist()
+    inside = signed = excess = True
+    for a, b, fn, mu in zip(xl[0::3], xl[1::3], xl[2::3], gate._mus or (), strict=True):
+        r = math.hypot(a, b) * _PAD
+        mfn = mu * fn
+        inside = inside and r <= mfn
+        signed = signed and fn >= 0.0
+        excess = excess and r - mfn + CONE_ROUNDING * (r + mfn) <= tol
+    return inside or (signed and excess)
+
+
+_ENTRY = st.one_of(
+    st.floats(-2.0, 2.0),
+    st.sampled_from([0.0, -0.0, 1e-300, -1e-300, np.inf, -np.inf, np.nan]),
+)
+
+
+@settings(max_examples=ci_examples(400, 120), deadline=None, derandomize=True)
+@given(
+    dx=st.lists(_ENTRY, min_size=12, max_size=12),
+    size=st.sampled_from([0.0, 1e-16, 1e-9, 1e-3, 1.0]),
+    tol=st.sampled_from([0.0, 1e-12, 1e-6, 1.0]),
+    shrink=st.sampled_from([1.0, 0.5]),
+)
+@example(dx=[0.0] * 12, size=0.0, tol=1e-6, shrink=1.0)  # on the boundary: the second pass
+@example(dx=[0.0] * 12, size=0.0, tol=0.0, shrink=1.0)  # ... refusing
+def test_the_gates_cone_test_in_two_passes_decides_as_in_one(dx, size, tol, shrink):
+    """Atoms inside, on the boundary (outside by rounding), outside, with ``fn < 0``, NaN
+    and infinities: the second pass only where an atom is outside decides the same.
+    """
+    p = fd.load_problem(QUAD)
+    d = fd.Distributor(p)
+    gate = QuickGate(d.layout)
+    x0 = d.solve(wrench=p.wrench).x
+    X = x0.reshape(-1, 3).copy()
+    mu = np.asarray(gate._mus)
+    # on the boundary, or inside at half its radius
+    X[:, :2] *= (shrink * mu * X[:, 2] / np.hypot(X[:, 0], X[:, 1]))[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        x = X.ravel() + size * np.abs(x0).max() * np.array(dx)
+    assert gate._cones_small(x, tol) == _cones_small_reference(gate, x, tol)
