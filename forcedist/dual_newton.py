@@ -603,6 +603,9 @@ class _One:
         self.atoms = list(zip(self.mu, self.k1, self.c, [u * u for u in self.mu], strict=True))
         # [G | I]: ``g = G x + w`` as one product of the list ``x + w`` (no array sum)
         self.Gw = np.ascontiguousarray(np.concatenate([dn.G, np.eye(6)], axis=1))
+        # H + floor I with every atom inside (J = I each, no Levenberg-Marquardt term): the
+        # same J, so the same product whatever the load; made on first use
+        self.h_inside: np.ndarray | None = None
 
 
 _EYE = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
@@ -612,19 +615,21 @@ _ZERO6 = (0.0,) * 6
 
 def _one_at(
     one: _One, lam: np.ndarray, w: list[float]
-) -> tuple[list[float], list[float], np.ndarray, float, list[float], float, float]:
+) -> tuple[list[float], list[float], np.ndarray, float, list[float], float, float, bool]:
     """The projection of :meth:`DualNewton._at`, atom by atom in Python (small layouts).
 
     ``w`` is the load as a list of six floats.  Returns ``v``, ``x(λ)`` (atom-major lists),
     ``∇φ = w + G x`` (6,), ``p(x) = Σ c_k ||x_k||²``, ``J`` (a list of 6 m entries, atom by
-    atom, and a last one for the caller), ``||∇φ||`` and ``||x||``.  (``ndarray.dot`` rather than
-    ``@``, and ``[G | I]`` times the list ``x + w``: a few numpy calls fewer.)
+    atom, and a last one for the caller), ``||∇φ||``, ``||x||`` and whether every atom is
+    inside its cone (``J_k = I`` each).  (``ndarray.dot`` rather than ``@``, and
+    ``[G | I]`` times the list ``x + w``: a few numpy calls fewer.)
     """
     V = one.Gva.dot(lam).tolist()
     X: list[float] = []
     J: list[float] = []
     putx, putj = X.extend, J.extend
     p = xx = 0.0
+    inside = True
     hypot = math.hypot
     v = iter(V)
     for (mu, k1, c, mm), t1, t2, n in zip(one.atoms, v, v, v, strict=False):
@@ -638,7 +643,9 @@ def _one_at(
         elif mu * s <= -n:  # in the polar cone: x = 0, J = 0
             putx(_ZERO3)
             putj(_ZERO6)
+            inside = False
         else:  # the boundary ray (s > 0 here)
+            inside = False
             beta = (mu * s + n) * k1
             u1, u2 = t1 / s, t2 / s
             bm = beta * mu
@@ -660,7 +667,7 @@ def _one_at(
             )
     J.append(0.0)
     g = one.Gw.dot(X + w)
-    return V, X, g, p, J, math.sqrt(g.dot(g)), math.sqrt(xx)
+    return V, X, g, p, J, math.sqrt(g.dot(g)), math.sqrt(xx), inside
 
 
 def _dposv() -> Any:
@@ -705,7 +712,7 @@ def _iterate_one(
     wn = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2 + w3 * w3 + w4 * w4 + w5 * w5)
     lam = np.array(lam0, dtype=float)
     lam_top = math.sqrt(lam.dot(lam)) + dn.lam_unit * wn + 1e-300
-    V, X, g, p, J, res, xx = _one_at(one, lam, wl)
+    V, X, g, p, J, res, xx, inside = _one_at(one, lam, wl)
     Q, norm_G, floor = one.Q, dn.norm_G, one.floor
     top2 = (DIVERGED * lam_top) ** 2
     reg = 0.0
@@ -721,7 +728,12 @@ def _iterate_one(
         it += 1
         rel = min(1.0, res / scale) if scale > 0.0 else 1.0
         J[-1] = floor + reg * dn.h_scale * rel + 1e-300
-        H = Q.dot(J).reshape(6, 6)  # H + (floor + LM) I
+        if inside and reg == 0.0:  # (J[-1] is then floor + 1e-300, whatever the load)
+            H = one.h_inside  # (never written: dposv and lstsq work on copies)
+            if H is None:
+                H = one.h_inside = Q.dot(J).reshape(6, 6)
+        else:
+            H = Q.dot(J).reshape(6, 6)  # H + (floor + LM) I
         _, step, info = posv(H, g)
         if info != 0:
             step = np.linalg.lstsq(H, g, rcond=None)[0]
@@ -730,7 +742,7 @@ def _iterate_one(
         accepted = False
         for _ls in range(30):
             trial = lam + step if t == 1.0 else lam + t * step
-            Vt, Xt, gt, pt, Jt, rt, xt = _one_at(one, trial, wl)
+            Vt, Xt, gt, pt, Jt, rt, xt, it_in = _one_at(one, trial, wl)
             ok = rt <= (1.0 - ARMIJO * t) * res  # (a falling residual, or Armijo on φ)
             if not ok:
                 if slope != slope:
@@ -738,7 +750,7 @@ def _iterate_one(
                 phi = float(lam.dot(w)) - p
                 ok = float(trial.dot(w)) - pt >= phi + ARMIJO * t * slope - 1e-14 * (abs(phi) + 1.0)
             if ok:
-                lam, V, X, g, p, J, res, xx = trial, Vt, Xt, gt, pt, Jt, rt, xt
+                lam, V, X, g, p, J, res, xx, inside = trial, Vt, Xt, gt, pt, Jt, rt, xt, it_in
                 accepted = True
                 break
             t *= 0.5

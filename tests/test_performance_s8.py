@@ -338,3 +338,41 @@ def test_the_gates_cone_test_in_two_passes_decides_as_in_one(dx, size, tol, shri
     with np.errstate(invalid="ignore", over="ignore"):
         x = X.ravel() + size * np.abs(x0).max() * np.array(dx)
     assert gate._cones_small(x, tol) == _cones_small_reference(gate, x, tol)
+
+
+@pytest.mark.parametrize("kind", _KINDS)
+def test_the_kept_inside_hessian_gives_the_products_answers(kind):
+    """Loads 1e-3..1e6 from the least-norm duals and from Clarabel's: the kept ``H`` of an
+    all-inside step gives bit for bit the answers (``x``, ``λ``, iterations, gap) of the
+    product ``Q J`` made afresh, and the all-inside steps are reached.
+    """
+    from forcedist.distribution.fastpath import LeastNorm
+    from forcedist.dual_newton import DualNewton
+
+    mu = 0.6
+    kept_steps = 0
+    for scale in (1e-3, 1.0, 1e6):
+        base = strat.scale_problem(_stance(kind, mu, 2), scale, 1.0)
+        lay = fd.Distributor(base).layout
+        dn = DualNewton.of(lay)
+        assert dn is not None
+        Y = LeastNorm.of(lay).Y
+        loads = [*_loads(base, mu, 1.0, 2), base.wrench, 0.9 * base.wrench]
+        for w in loads:
+            for lam0 in (Y @ w, 1.001 * (Y @ w)):
+                dn.solve_one(w, lam0)  # (the kept H, if any, made)
+                one = dn.__dict__["_one"]
+                kept = one.h_inside
+                got = dn.solve_one(w, lam0)
+                one.h_inside = None  # the product afresh on the first all-inside step
+                want = dn.solve_one(w, lam0)
+                assert (got is None) == (want is None)
+                if got is None or want is None:
+                    continue
+                np.testing.assert_array_equal(got.x, want.x)
+                np.testing.assert_array_equal(got.lam, want.lam)
+                assert (got.iterations, got.gap) == (want.iterations, want.gap)
+                if kept is not None and one.h_inside is not None:  # (made afresh again)
+                    np.testing.assert_array_equal(kept, one.h_inside)
+                    kept_steps += 1
+    assert kept_steps > 0 or kind == "apex"  # (its unloaded contact is never inside)
