@@ -367,8 +367,11 @@ class ClarabelPersistent(PersistentSolver):
         afterwards.
         """
         if b is not None and A is None and q is None and P is None and self._solver is not None:
-            self._pending["b"] = b  # (a new load alone: the common case)
-            self._apply({"b": b})
+            self._pending["b"] = b  # (a new load alone: the common case; _apply inlined)
+            try:
+                self._solver.update(b=b)
+            except Exception as err:  # e.g. non-finite values
+                self._solver, self._error = None, _describe(err)
             return
         kwargs = {}
         if A is not None:
