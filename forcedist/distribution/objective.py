@@ -40,6 +40,11 @@ class Outcome:
     mu
         Per-contact friction coefficients of the cones the status refers to
         (``None``: the contacts' own).  Used for the infeasibility certificate.
+    claim_mu
+        Per-contact friction coefficients of narrower cones that the answer claims its
+        distribution lies in (``max_margin``: the cones opened to ``s*``), or ``None``.  The
+        gate checks the distribution in the narrower of these and the cones of ``mu``; one
+        outside them is ``inaccurate``, never ``infeasible`` (docs/design.md §26).
     solve_time_s
         Total backend time [s].
     solves
@@ -60,6 +65,7 @@ class Outcome:
     solve_time_s: float = 0.0
     solves: int = 0
     mu: np.ndarray | None = None
+    claim_mu: np.ndarray | None = None
     values: dict[str, Any] = field(default_factory=dict)
     message: str = ""
     claimed: str = ""

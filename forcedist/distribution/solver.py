@@ -837,7 +837,7 @@ def solution_of(
                 sol.x,
                 objective == "max_force_margin",
                 v.violation_checked is None,
-                v.cone_mu,
+                v.check_mu,
             )
         )
     robot = layout.problem.robot
@@ -902,8 +902,11 @@ class Verdict:
     violation_checked
         The gate's amounts of an ``optimal`` ``x``.
     cone_mu
-        Per-contact friction coefficients the distribution was checked against (``None``:
-        the contacts' own).
+        Per-contact friction coefficients of the cones the status refers to (``None``: the
+        contacts' own); certificates are sought in these.
+    check_mu
+        Per-contact friction coefficients the distribution was checked against: ``cone_mu``,
+        narrowed to the outcome's ``claim_mu`` where it has one (``None``: the contacts' own).
     from_retry
         The distribution comes from the gate's tighter re-solve (its duals are that
         solve's).
@@ -917,6 +920,7 @@ class Verdict:
     violation_checked: Admissibility | None = None
     attained_with: str | None = None
     cone_mu: np.ndarray | None = None
+    check_mu: np.ndarray | None = None
     solves: int = 0
     solve_time_s: float = 0.0
     from_retry: bool = False
@@ -934,6 +938,16 @@ def _cone_mu(layout: Layout, outcome: Outcome) -> np.ndarray | None:
     if mu is not None and np.isfinite(mu):
         return np.full(layout.n, float(mu))
     return None
+
+
+def _check_mu(
+    layout: Layout, cone_mu: np.ndarray | None, claim_mu: np.ndarray | None
+) -> np.ndarray | None:
+    """The cones the gate checks: those of ``cone_mu`` narrowed to ``claim_mu``."""
+    if claim_mu is None:
+        return cone_mu
+    own = np.array([c.mu for c in layout.contacts], dtype=float) if cone_mu is None else cone_mu
+    return np.minimum(own, np.asarray(claim_mu, dtype=float))
 
 
 def _checked(
@@ -983,6 +997,7 @@ def settle(
         cone_mu=_cone_mu(layout, outcome),
         attained_with=outcome.attained_with,
     )
+    v.check_mu = _check_mu(layout, v.cone_mu, outcome.claim_mu)
     claimed = outcome.claimed if outcome.status == "inaccurate" else outcome.status
     accuracy = (
         f"the solver's reduced-accuracy answer ({outcome.message})"
@@ -1003,12 +1018,12 @@ def settle(
         claimed, v.status = "solver_error", "solver_error"
         v.message = join_parts(outcome.message, "no distribution was returned")
     if claimed == "optimal" and outcome.x is not None:  # (None was made solver_error above)
-        x, adm, polished = _checked(layout, outcome.x, v.cone_mu)
+        x, adm, polished = _checked(layout, outcome.x, v.check_mu)
         exact = not unique or (outcome.message or "").endswith("(polished)")
         if (adm is None or adm.passed) and not exact and outcome.status == "optimal":
             tight = again()
             if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-                x2, adm2, _ = _checked(layout, tight.x, v.cone_mu)
+                x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
                 if adm2 is None or adm2.passed:
                     v.from_retry = True
                     return _optimal(
@@ -1026,7 +1041,7 @@ def settle(
             )
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.cone_mu)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(v, x2, adm2, "verified after a re-solve with tighter tolerances")
@@ -1055,7 +1070,7 @@ def settle(
             return _infeasible(layout, backend, v, cert)
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.cone_mu)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(

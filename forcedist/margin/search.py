@@ -188,10 +188,18 @@ class MarginAnswer:
         return self.result.status == "optimal" and self.check is not None and self.check.passed
 
 
-def level_mu(prog: OpeningProgram, s: float) -> np.ndarray:
-    """Friction coefficient ``tan(beta_i(s))`` of every contact's cone at level ``s``."""
+LEVEL_SLACK = 1e-8
+"""Half-angle [rad] by which a margin answer's cones of ``s*`` are opened when its
+distribution is checked: the accuracy the level is stated to (docs/design.md §26)."""
+
+
+def level_mu(prog: OpeningProgram, s: float, slack: float = 0.0) -> np.ndarray:
+    """Friction coefficient ``tan(beta_i(s) + slack)`` of every contact's cone at level ``s``.
+
+    ``slack`` [rad] opens every cone by that much more (:data:`LEVEL_SLACK` for a check).
+    """
     op = prog.opening
-    beta = np.clip(prog.alpha - op.offset - op.rate * s, 0.0, 0.5 * math.pi)
+    beta = np.clip(prog.alpha - op.offset - op.rate * s + slack, 0.0, 0.5 * math.pi)
     return np.tan(np.minimum(beta, 0.5 * math.pi - 1e-12))
 
 

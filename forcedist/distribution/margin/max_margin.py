@@ -33,7 +33,13 @@ from ...headline import join_parts
 from ...layout import Layout
 from ...margin.algorithms import ALGORITHMS
 from ...margin.program import Opening, OpeningProgram
-from ...margin.search import PRIORITY_MODES, priorities, search_margin
+from ...margin.search import (
+    LEVEL_SLACK,
+    PRIORITY_MODES,
+    level_mu,
+    priorities,
+    search_margin,
+)
 from ..objective import Objective, Outcome
 
 REFUTED_TOL = 1e-12
@@ -148,6 +154,8 @@ class MaxMargin(Objective):
             out.attained_with = res.attained_with
             return out
         out.x = res.x
+        if mode == "weighted":  # the gate checks the distribution in the cones of s*
+            out.claim_mu = level_mu(prog, res.level, LEVEL_SLACK)
         out.values["binding"] = res.binding
         extra: dict[str, Any] = {"binding": res.binding}
         if mode == "lexicographic":
