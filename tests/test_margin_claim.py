@@ -130,3 +130,79 @@ def test_the_checked_cones_are_the_narrower_of_own_and_claimed():
     assert _check_mu(layout, None, None) is None
     req = np.full(layout.n, 0.2)
     assert np.array_equal(_check_mu(layout, req, claim), np.minimum(req, claim))
+
+
+def _binding_grasp() -> fd.DistributionProblem:
+    """A fuzz case (three soft fingers, outer pyramids) whose search answer misses
+    equilibrium by 2e-8 of the load: a polish in the cones of ``s*`` keeps the binding
+    atoms on their boundary and cannot restore it, the one in the contacts' own cones
+    can and stays in the cones of ``s*`` (to ``LEVEL_SLACK``).
+    """
+    rows = [
+        (
+            [5.6619922998312764e-05, 3.726041533689154e-06, -6.45508993732317e-06],
+            [-0.9914468136933311, -0.06524509060839252, 0.11303226870608164],
+            0.5,
+            1.0,
+            4.9999999999999996e-05,
+            0.0322428726592756,
+            9.672861797782678,
+            [-0.19279362018251356, -0.9345566116823627, 0.4235971666308699],
+        ),
+        (
+            [-1.864876742708576e-05, 5.397282112907834e-05, 7.247791136307084e-07],
+            [0.3265504448927478, -0.9450945656718645, -0.012691291418076563],
+            0.3078741258731105,
+            0.5,
+            4.021534274226336e-05,
+            0.0,
+            3.2242872659275594,
+            None,
+        ),
+        (
+            [-3.1117804211876835e-05, -4.669042636652817e-05, 1.063266658405529e-05],
+            [0.5448903177759101, 0.8175757224618071, -0.18618399403579738],
+            0.3271636450172417,
+            1.0,
+            3.122972028650853e-05,
+            0.0,
+            9.672861797782678,
+            None,
+        ),
+    ]
+    contacts = [
+        fd.SoftFingerContact(
+            name=f"f{i}",
+            position=p,
+            normal=n,
+            mu=mu,
+            priority=pr,
+            weight=pr,
+            torsion=g,
+            fn_min=lo,
+            fn_max=hi,
+            tangent=t,
+        )
+        for i, (p, n, mu, pr, g, lo, hi, t) in enumerate(rows)
+    ]
+    w = [0.7339081032863576, 1.6121436329637796e-07, -0.05840123770601517, 0.0]
+    w += [9.206691382727412e-12, 9.206691382727412e-12]
+    return fd.DistributionProblem(
+        contacts=contacts,
+        body=fd.Body(mass=0.3286735235400162, com=[0.0, 0.0, 0.0], wrench=w),
+        cone=fd.ConeSpec("pyramid", facets=4, approximation="outer"),
+    )
+
+
+def test_a_claim_does_not_refuse_a_polish_that_keeps_it():
+    """The gate polishes in the status's cones too when the claim's cannot restore
+    equilibrium: the answer is ``optimal`` and the reference finds it in the cones of its
+    ``s*`` (as it was before the claim was checked).
+    """
+    prob = _binding_grasp()
+    sol = fd.solve(prob, objective="max_margin", algorithm="bisection")
+    assert sol.status == "optimal", sol.message
+    v = ref.check_distribution(ref.Geometry.of(prob), sol, level=sol.margin_level)
+    assert v.ok(), v.describe()
+    layout = Layout(prob)
+    assert admissibility(layout, sol.x, _level_cones(prob, sol.margin_level)).passed

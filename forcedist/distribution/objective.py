@@ -44,7 +44,7 @@ class Outcome:
         Per-contact friction coefficients of narrower cones that the answer claims its
         distribution lies in (``max_margin``: the cones opened to ``s*``), or ``None``.  The
         gate checks the distribution in the narrower of these and the cones of ``mu``; one
-        outside them is ``inaccurate``, never ``infeasible`` (docs/design.md §26).
+        outside them is ``inaccurate``, never ``infeasible`` (docs/design.md §14).
     solve_time_s
         Total backend time [s].
     solves

@@ -958,13 +958,20 @@ def _check_mu(
 
 
 def _checked(
-    layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None
+    layout: Layout,
+    x: np.ndarray,
+    cone_mu: np.ndarray | None,
+    wider: tuple[np.ndarray | None] | None = None,
 ) -> tuple[np.ndarray, Admissibility | None, bool]:
     """The gate on ``x``, then on its polish if it fails: ``(x, amounts, polished)``.
 
     The amounts are ``None`` when the gate's sufficient test
     (:class:`~forcedist.verify.QuickGate`) passes: they are computed on first access of
-    the Solution's ``info`` (docs/design.md §30).
+    the Solution's ``info`` (docs/design.md §30).  ``wider``: ``(mu,)``, the status's
+    cones when ``cone_mu`` narrows them to a claim; a polish in the narrow cones alone
+    keeps a max_margin optimum's binding atoms on their boundary and may not restore
+    equilibrium, so the polish in the wider cones is tried too, and is checked in
+    ``cone_mu`` as every answer (docs/design.md §14).
     """
     if cone_mu is None and quick_gate(layout).passes(x, layout.w):
         return x, None, False
@@ -973,6 +980,11 @@ def _checked(
         return x, adm, False
     xp = polish(layout, x, cone_mu)
     adm_p = admissibility(layout, xp, cone_mu)
+    if not adm_p.passed and wider is not None:
+        xw = polish(layout, x, wider[0])
+        adm_w = admissibility(layout, xw, cone_mu)
+        if adm_w.passed or adm_w.worst < adm_p.worst:
+            xp, adm_p = xw, adm_w
     if adm_p.passed or adm_p.worst < adm.worst:
         return xp, adm_p, True
     return x, adm, False
@@ -1005,6 +1017,7 @@ def settle(
         attained_with=outcome.attained_with,
     )
     v.check_mu = _check_mu(layout, v.cone_mu, outcome.claim_mu)
+    wider = None if outcome.claim_mu is None else (v.cone_mu,)  # (_checked's second polish)
     claimed = outcome.claimed if outcome.status == "inaccurate" else outcome.status
     accuracy = (
         f"the solver's reduced-accuracy answer ({outcome.message})"
@@ -1025,12 +1038,12 @@ def settle(
         claimed, v.status = "solver_error", "solver_error"
         v.message = join_parts(outcome.message, "no distribution was returned")
     if claimed == "optimal" and outcome.x is not None:  # (None was made solver_error above)
-        x, adm, polished = _checked(layout, outcome.x, v.check_mu)
+        x, adm, polished = _checked(layout, outcome.x, v.check_mu, wider)
         exact = not unique or (outcome.message or "").endswith("(polished)")
         if (adm is None or adm.passed) and not exact and outcome.status == "optimal":
             tight = again()
             if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-                x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
+                x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
                 if adm2 is None or adm2.passed:
                     v.from_retry = True
                     return _optimal(
@@ -1048,7 +1061,7 @@ def settle(
             )
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(v, x2, adm2, "verified after a re-solve with tighter tolerances")
@@ -1077,7 +1090,7 @@ def settle(
             return _infeasible(layout, backend, v, cert)
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.check_mu)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(

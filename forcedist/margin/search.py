@@ -190,7 +190,7 @@ class MarginAnswer:
 
 LEVEL_SLACK = 1e-8
 """Half-angle [rad] by which a margin answer's cones of ``s*`` are opened when its
-distribution is checked: the accuracy the level is stated to (docs/design.md §26)."""
+distribution is checked: the accuracy the level is stated to (docs/design.md §14)."""
 
 
 def level_mu(prog: OpeningProgram, s: float, slack: float = 0.0) -> np.ndarray:
