@@ -513,12 +513,18 @@ def _bound_rows(layout: Layout) -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
 
 
 def admissibility(
-    layout: Layout, x: np.ndarray, cone_mu: np.ndarray | None = None
+    layout: Layout,
+    x: np.ndarray,
+    cone_mu: np.ndarray | None = None,
+    torsion_scale: np.ndarray | None = None,
 ) -> Admissibility:
     """The gate's check of local coordinates ``x`` (length ``>= layout.nx``).
 
     ``cone_mu`` (per contact) replaces the contacts' own friction coefficients, e.g.
-    ``mu_required`` for every contact of a ``min_friction`` answer.
+    ``mu_required`` for every contact of a ``min_friction`` answer.  ``torsion_scale``
+    (per contact, ``>= 1``): each soft finger's ``m/gamma`` is taken that many times
+    larger in the cone test, i.e. torsion radius ``gamma / scale`` (the cones of a
+    max_margin level ``s*``: ``mu / mu_s``, docs/design.md §26).
     """
     x = np.asarray(x, dtype=float)[: layout.nx]
     st = _static(layout)
@@ -530,7 +536,8 @@ def admissibility(
     F = max(F0, ROUNDOFF * float(atom_norms.max(initial=0.0)))
     r = kn.G @ x + layout.w
     fr, mr = math.sqrt(float(r[:3] @ r[:3])), math.sqrt(float(r[3:] @ r[3:]))
-    cone = float(_cone_distances(layout, st, v, cone_mu).max(initial=0.0))
+    vc = v if torsion_scale is None else _scaled_torsion(layout, v, torsion_scale)
+    cone = float(_cone_distances(layout, st, vc, cone_mu).max(initial=0.0))
     _, lo, hi = st.rows
     val = kn.M @ x
     n = layout.n
@@ -548,6 +555,20 @@ def admissibility(
     if not np.isfinite(x).all():
         ratios = {k: math.inf for k in ratios}
     return Admissibility(math.sqrt(float(r @ r)), cone, bound_abs, fr, mr, F, L, ratios)
+
+
+def _scaled_torsion(layout: Layout, v: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Metric coordinates ``v`` with each soft finger's ``m/gamma`` times ``scale``.
+
+    ``scale`` is per contact; a zero stays zero, so that an infinite scale asks for no torsion.
+    """
+    out = v.copy()
+    for k, a in enumerate(layout.atoms):
+        if a.torsion is not None:
+            j = int(layout.offsets[k]) + 3
+            if out[j] != 0.0:
+                out[j] *= float(scale[layout.atom_contact[k]])
+    return out
 
 
 _EPS = float(np.finfo(float).eps)

@@ -206,3 +206,67 @@ def test_a_claim_does_not_refuse_a_polish_that_keeps_it():
     assert v.ok(), v.describe()
     layout = Layout(prob)
     assert admissibility(layout, sol.x, _level_cones(prob, sol.margin_level)).passed
+
+
+def _soft_wall() -> fd.DistributionProblem:
+    """A fuzz case: a soft finger whose polished answer had its torsion outside the cone
+    of ``s*`` (radius ``gamma mu_s / mu``) by 1.3e-8 of the load, inside radius ``gamma``.
+    """
+    z = [0.0, 0.0, 1.0]
+    mu = 0.6597368215287557
+    contacts = [
+        fd.SoftFingerContact(
+            name="floor0",
+            position=[0.2, 0.15, 0.0],
+            normal=z,
+            mu=mu,
+            priority=2.0,
+            torsion=0.02790140875821156,
+        ),
+        fd.PointContact(name="floor1", position=[0.2, -0.15, 0.0], normal=z, mu=mu, priority=0.5),
+        fd.PointContact(
+            name="wall0", position=[0.0, 0.0, 0.3], normal=[1.0, 0, 0], mu=0.5, priority=2.0
+        ),
+    ]
+    body = fd.Body(
+        mass=2.203022721672617,
+        com=[0.1, -0.1, 0.484960602520526],
+        wrench=[-2.4122294675264087, 0.0021611652899608375, 0.0, 0.0, 0.0, 0.0],
+        point=[0.1, 0.0, 0.0],
+    )
+    return fd.DistributionProblem(contacts=contacts, body=body)
+
+
+def test_a_soft_fingers_torsion_is_checked_in_its_cone_of_the_level():
+    """The claim's soft-finger cones have torsion radius ``gamma mu_s / mu`` (design
+    §26): an answer outside it is not ``optimal``, and never ``infeasible``.
+    """
+    prob = _soft_wall()
+    sol = fd.solve(prob, objective="max_margin", algorithm="bisection")
+    assert sol.status in ("optimal", "inaccurate")
+    if sol.status == "optimal":
+        v = ref.check_distribution(ref.Geometry.of(prob), sol, level=sol.margin_level)
+        assert v.ok(), v.describe()
+    assert fd.solve(prob).status == "optimal"
+
+
+def test_the_claims_torsion_radius_is_the_levels():
+    """A single soft finger holding a twist within radius ``gamma`` but not within
+    ``gamma mu_s / mu``: the gate refuses the claim of ``mu_s``, accepts it without one.
+    """
+    from forcedist.backends import get_backend
+    from forcedist.distribution.objective import Outcome
+    from forcedist.distribution.solver import settle
+
+    c = fd.SoftFingerContact(name="c", position=[0, 0, 0], normal=[0, 0, 1], mu=1.0, torsion=0.01)
+    prob = fd.DistributionProblem(
+        contacts=[c], body=fd.Body(mass=1.0, com=[0, 0, 0.1], wrench=[0, 0, 0, 0, 0, 0.05])
+    )
+    layout = Layout(prob)
+    x = np.array(fd.solve(prob).x, dtype=float)  # fn = 9.81 N, |m| = 0.05 N m = 0.51 gamma fn
+    claim = np.array([0.1])
+    assert settle(layout, get_backend(None), Outcome("optimal", x.copy())).status == "optimal"
+    v = settle(layout, get_backend(None), Outcome("optimal", x.copy(), claim_mu=claim))
+    assert v.status == "inaccurate"
+    assert admissibility(layout, x, claim, np.array([10.0])).ratios["cone"] > 0.1
+    assert admissibility(layout, x, claim).passed  # (radius gamma: inside)

@@ -957,11 +957,28 @@ def _check_mu(
     return np.minimum(own, np.asarray(claim_mu, dtype=float))
 
 
+def _claim_twist(layout: Layout, check_mu: np.ndarray | None) -> np.ndarray | None:
+    """Torsion scales ``mu / mu_s`` of a claim's soft-finger cones (docs/design.md §26).
+
+    The cone of ``mu_s < mu`` has torsion radius ``gamma mu_s / mu``; 1 elsewhere (and
+    for unlimited or zero ``mu``); ``None`` without soft fingers.
+    """
+    if check_mu is None or not any(a.torsion is not None for a in layout.atoms):
+        return None
+    own = np.array([c.mu for c in layout.contacts], dtype=float)
+    out = np.ones(layout.n)
+    narrow = np.isfinite(own) & (own > 0.0) & (check_mu < own)
+    with np.errstate(divide="ignore"):
+        out[narrow] = own[narrow] / check_mu[narrow]
+    return out
+
+
 def _checked(
     layout: Layout,
     x: np.ndarray,
     cone_mu: np.ndarray | None,
     wider: tuple[np.ndarray | None] | None = None,
+    twist: np.ndarray | None = None,
 ) -> tuple[np.ndarray, Admissibility | None, bool]:
     """The gate on ``x``, then on its polish if it fails: ``(x, amounts, polished)``.
 
@@ -971,18 +988,20 @@ def _checked(
     cones when ``cone_mu`` narrows them to a claim; a polish in the narrow cones alone
     keeps a max_margin optimum's binding atoms on their boundary and may not restore
     equilibrium, so the polish in the wider cones is tried too, and is checked in
-    ``cone_mu`` as every answer (docs/design.md §14).
+    ``cone_mu`` as every answer (docs/design.md §14).  ``twist``: the claim's
+    soft-finger torsion scales (:func:`~forcedist.verify.admissibility`'s
+    ``torsion_scale``).
     """
-    if cone_mu is None and quick_gate(layout).passes(x, layout.w):
+    if cone_mu is None and twist is None and quick_gate(layout).passes(x, layout.w):
         return x, None, False
-    adm = admissibility(layout, x, cone_mu)
+    adm = admissibility(layout, x, cone_mu, twist)
     if adm.passed:
         return x, adm, False
     xp = polish(layout, x, cone_mu)
-    adm_p = admissibility(layout, xp, cone_mu)
+    adm_p = admissibility(layout, xp, cone_mu, twist)
     if not adm_p.passed and wider is not None:
         xw = polish(layout, x, wider[0])
-        adm_w = admissibility(layout, xw, cone_mu)
+        adm_w = admissibility(layout, xw, cone_mu, twist)
         if adm_w.passed or adm_w.worst < adm_p.worst:
             xp, adm_p = xw, adm_w
     if adm_p.passed or adm_p.worst < adm.worst:
@@ -1018,6 +1037,7 @@ def settle(
     )
     v.check_mu = _check_mu(layout, v.cone_mu, outcome.claim_mu)
     wider = None if outcome.claim_mu is None else (v.cone_mu,)  # (_checked's second polish)
+    twist = _claim_twist(layout, v.check_mu) if outcome.claim_mu is not None else None
     claimed = outcome.claimed if outcome.status == "inaccurate" else outcome.status
     accuracy = (
         f"the solver's reduced-accuracy answer ({outcome.message})"
@@ -1038,12 +1058,12 @@ def settle(
         claimed, v.status = "solver_error", "solver_error"
         v.message = join_parts(outcome.message, "no distribution was returned")
     if claimed == "optimal" and outcome.x is not None:  # (None was made solver_error above)
-        x, adm, polished = _checked(layout, outcome.x, v.check_mu, wider)
+        x, adm, polished = _checked(layout, outcome.x, v.check_mu, wider, twist)
         exact = not unique or (outcome.message or "").endswith("(polished)")
         if (adm is None or adm.passed) and not exact and outcome.status == "optimal":
             tight = again()
             if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-                x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
+                x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider, twist)
                 if adm2 is None or adm2.passed:
                     v.from_retry = True
                     return _optimal(
@@ -1061,7 +1081,7 @@ def settle(
             )
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider, twist)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(v, x2, adm2, "verified after a re-solve with tighter tolerances")
@@ -1090,7 +1110,7 @@ def settle(
             return _infeasible(layout, backend, v, cert)
         tight = again()
         if tight is not None and tight.claimed == "optimal" and tight.x is not None:
-            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider)
+            x2, adm2, _ = _checked(layout, tight.x, v.check_mu, wider, twist)
             if adm2 is None or adm2.passed:
                 v.from_retry = True
                 return _optimal(
