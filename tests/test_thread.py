@@ -1008,9 +1008,15 @@ def _distinct_or_refused(searcher, a) -> None:
     lines = kinds.count("line") // 2
     assert len(searcher.merged(a.pose, points)) >= len(points) - lines, a.start
     assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
+    from forcedist.thread.rolling import JUMP
+
     for i, p in enumerate(points):
-        for q in points[i + 1 :]:
-            assert np.linalg.norm(p - q) > 1e-6
+        for j, q in enumerate(points[i + 1 :], i + 1):
+            # the two ends of one line (listed together) are distinct places of one valley
+            ends = (
+                kinds[i] == kinds[j] == "line" and j == i + 1 and kinds[:i].count("line") % 2 == 0
+            )
+            assert np.linalg.norm(p - q) > (JUMP * searcher.geo.pitch if ends else 1e-6)
 
 
 def test_merged_pivots_are_one_contact(rh):
@@ -1071,26 +1077,29 @@ def test_three_contacts_tip_over_the_edge_the_load_lies_beyond():
 
 
 def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
-    """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
-    on the rolled path (a quasi-stable two-point state, distinct contacts within
-    ``DEPTH_TOL · P``), before its pivots meet.  Without that rule (the turn's ``height_of``
-    dropped) the two rolled pivots fall into one valley (before the merge rule both reached
-    z = -0.65 mm with depths equal to 1e-13 and the start was reported three-point on two
-    identical contacts): the merged pivot is one contact, step 2 runs again about it, and
-    the state found has distinct contacts within ``DEPTH_TOL · P``.
+    """``_deep_start(rng(6))``: step 3 stops where the load's moment about the rolled axis
+    changes sign, here by a jump of a pivot to another low point of its valley, so the
+    state is three-point on the other pivot and the jump's two ends, held by the cones,
+    with distinct contacts within ``DEPTH_TOL · P``.  Without that rule (the turn's
+    ``moment_of`` dropped) the two rolled pivots fall into one valley (before the merge
+    rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was reported
+    three-point on two identical contacts): the merged pivot is one contact, step 2 runs
+    again about it, and the state found has distinct contacts within ``DEPTH_TOL · P``.
     """
     from forcedist.thread.search import Searcher
 
     st = _deep_start(np.random.default_rng(6), GEO)
     a = analyse_start(rolling, st, MU, MASS, PUSH)
-    assert a.state == "quasi_stable_two_point" and a.restoring, a.failure
+    assert a.state == "stable_three_point", a.failure
+    assert [c.kind for c in a.contacts].count("line") == 2
+    assert a.force.held and a.force.margin > 0.0 and a.agree
     _distinct_or_refused(rolling, a)
     turn = Searcher.roll_until_contact
     monkeypatch.setattr(
         Searcher,
         "roll_until_contact",
-        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None, **kw: turn(
-            self, pose, pivots, axis_of, limit, stop_of, **kw
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, leaving=None, extra=0, **kw: turn(
+            self, pose, pivots, axis_of, limit, stop_of, leaving, extra
         ),
     )
     a = analyse_start(rolling, st, MU, MASS, PUSH)

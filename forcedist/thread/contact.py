@@ -123,7 +123,9 @@ class Turn:
     point
         The new contact's touching test point (world) [m], or ``None``.
     end
-        ``"contact"``, ``"stop"`` (the stop angle, e.g. the centre of mass's lowest point),
+        ``"contact"``, ``"jump"`` (a pivot jumped to another low point of its valley:
+        ``point`` is that point, both touch), ``"stop"`` (the stop angle: where the load's
+        moment about the rolled axis vanishes, or the centre of mass's lowest point),
         ``"limit"``, ``"merged"`` (two pivots rolled into one valley, also in the smallest
         increment: ``pivots`` are the distinct ones left, every contact found included, and
         the search goes on about them) or ``"failed"`` (the pivots could not be kept in
@@ -161,3 +163,37 @@ def _gradient(f, x: np.ndarray, h: float = 1e-9) -> tuple[np.ndarray, float]:
         g[i] = (float(f(x + e)) - float(f(x - e))) / (2 * h)
     n = float(np.linalg.norm(g))
     return (g / n, n) if n > 0 else (np.array([0.0, 0.0, 1.0]), 1.0)
+
+
+def close_points(
+    gap,
+    pose: Pose,
+    points_b: list[np.ndarray],
+    length: float,
+    tol: float,
+    step: float = 1e-9,
+    iters: int = 20,
+) -> tuple[Pose, bool]:
+    """The pose nearest ``pose`` at which every bolt point of ``points_b`` has ``gap = 0``.
+
+    Gauss–Newton on the least-norm twist ``ξ = (v, L ω)`` about the points' mean (rows by
+    forward differences of ``step`` [m] of twist, so kinks of ``gap`` cost no accuracy);
+    ``gap`` is the nut's signed gap of world points, ``points_b`` (bolt frame) [m] stay fixed
+    on the bolt, ``length`` is ``L`` [m].  Returns the pose and whether every ``|gap| <= tol``
+    [m] within ``iters`` steps.
+    """
+
+    def gaps(at: Pose) -> np.ndarray:
+        return np.array([float(gap(at.apply(x))) for x in points_b])
+
+    for _ in range(iters):
+        g0 = gaps(pose)
+        if float(np.max(np.abs(g0))) <= tol:
+            return pose, True
+        centre = np.mean([pose.apply(x) for x in points_b], axis=0)
+        J = np.column_stack(
+            [(gaps(_twisted(pose, step * e, length, centre)) - g0) / step for e in np.eye(6)]
+        )
+        xi = -np.linalg.pinv(J) @ g0
+        pose = _twisted(pose, xi, length, centre)
+    return pose, float(np.max(np.abs(gaps(pose)))) <= tol

@@ -25,6 +25,7 @@ from .states import (
     _finish,
     _two_point_axis,
     level_state,
+    load_lever,
 )
 from .valleys import LINE_VALLEY
 
@@ -84,8 +85,9 @@ def _rolling_search(
     def com_stop(at: Pose, centre: np.ndarray, a: np.ndarray) -> float:
         return _com_min_angle(at.apply(com_b), centre, a)
 
-    def com_height(at: Pose) -> float:
-        return float(at.apply(com_b)[2])
+    def lever_of(at: Pose, piv: list[np.ndarray], centre: np.ndarray, a: np.ndarray) -> float:
+        length = float(np.linalg.norm(piv[1] - piv[0]))
+        return load_lever(at.apply(com_b), centre, a, F, length)
 
     pivots, merges = [c1.point], 0
     seed_turn = False  # the next step 3 is the seed's turn about two points (no line rule)
@@ -143,7 +145,7 @@ def _rolling_search(
             return piv[0], (a if float(a @ sense) >= 0.0 else -a)
 
         turn = searcher.roll_until_contact(
-            pose, pivots, axis3, PHI_MAX, com_stop, com_height, extra=CLOSE_EXTRA
+            pose, pivots, axis3, PHI_MAX, com_stop, extra=CLOSE_EXTRA, moment_of=lever_of
         )
         path.extend(_com_path(turn.poses, com_b, path_points))
         if turn.end == "failed":
@@ -161,11 +163,17 @@ def _rolling_search(
         break
     if turn.point is not None:
         pose3 = turn.pose  # three contacts, or more when the close met others
-        met = [refine(geo, pose3, p) for p in [*turn.pivots, turn.point]]
+        valleys = None
+        if turn.end == "jump":  # a short line: the jumped pivot's two low points, its ends
+            j = int(np.argmin([np.linalg.norm(p - turn.point) for p in turn.pivots]))
+            ends = _jump_ends(searcher, pose3, turn.pivots[j], turn.point)
+            met, valleys = [refine(geo, pose3, turn.pivots[1 - j]), *ends], list(turn.pivots)
+        else:
+            met = [refine(geo, pose3, p) for p in [*turn.pivots, turn.point]]
         com3 = pose3.apply(com_b)
         history.append(Stage("stable_three_point", met, com3, turn.angle))
         res = _checked_finish(
-            searcher, start, "stable_three_point", met, pose3, history, path, F, mu
+            searcher, start, "stable_three_point", met, pose3, history, path, F, mu, valleys
         )
         return _set(res, None, axis3(pose3, turn.pivots))
     end = turn.pose
@@ -228,6 +236,26 @@ def _end_contact(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact
     normal, scale = _gradient(geo.nut_gap, x)
     depth = -float(geo.nut_gap(x)) / max(scale, 1e-300)
     return ThreadContact(x, normal, "line", c.bolt_feature, c.nut_feature, depth, x, normal)
+
+
+def _jump_ends(searcher: Searcher, pose: Pose, a: np.ndarray, b: np.ndarray) -> list[ThreadContact]:
+    """The two ends ``a``, ``b`` (world) of the short line contact of a pivot's jump.
+
+    Within one ``ANGLE_TOL`` of turn the pivot left one low point of its valley for the
+    other: the bolt's edge lies along a crease of the nut between them.  Each end keeps its
+    place (its depth from the nut's gap there); both take the normal of the exact contact
+    between them (refined from the midpoint: the creases' common normal), docs/design.md §33.
+    """
+    geo = searcher.geo
+    c = refine(geo, pose, 0.5 * (a + b))
+    out = []
+    for x in (a, b):
+        _, scale = _gradient(geo.nut_gap, x)
+        depth = -float(geo.nut_gap(x)) / max(scale, 1e-300)
+        out.append(
+            ThreadContact(x, c.normal, "line", c.bolt_feature, c.nut_feature, depth, x, c.normal)
+        )
+    return out
 
 
 def _line_axis(
@@ -310,11 +338,13 @@ def _line_step(
     def com_stop(at: Pose, c: np.ndarray, axis: np.ndarray) -> float:
         return _com_min_angle(at.apply(com_b), c, axis)
 
-    def com_height(at: Pose) -> float:
-        return float(at.apply(com_b)[2])
+    def lever_of(at: Pose, piv: list[np.ndarray], c: np.ndarray, axis: np.ndarray) -> float:
+        a, b, _ = searcher.valley_extent(at, piv[0])
+        length = max(float(np.linalg.norm(b - a)), 1e-9)
+        return load_lever(at.apply(com_b), c, axis, F, length)
 
     turn = searcher.roll_until_contact(
-        pose, [pivots[j]], axis_line, PHI_MAX, com_stop, com_height, [p], CLOSE_EXTRA
+        pose, [pivots[j]], axis_line, PHI_MAX, com_stop, [p], CLOSE_EXTRA, lever_of
     )
     path.extend(_com_path(turn.poses, com_b, path_points))
     if turn.end == "failed":
@@ -329,14 +359,14 @@ def _line_step(
     ends = [_end_contact(searcher, end, x) for x in (a, b)]
     centre, u = _line_axis(searcher, end, turn.pivots[0], F)
     valleys = [turn.pivots[0]]
-    if turn.point is not None:  # the third contact, and any the close met
+    if turn.point is not None and turn.end != "jump":  # the third contact, and any the close met
         others = [*turn.pivots[1:], turn.point]
         contacts = [*ends, *(refine(geo, end, x) for x in others)]
         state, restoring = "stable_three_point", None
         valleys += others
     else:
         contacts = ends
-        restoring = turn.end == "stop"
+        restoring = turn.end in ("stop", "jump")
         state = "quasi_stable_two_point" if restoring else "unstable_two_point"
     history.append(Stage(state, contacts, end.apply(com_b), turn.angle))
     res = _checked_finish(

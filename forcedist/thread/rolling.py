@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .contact import Pose, Turn, _gradient, _twisted
+from .contact import Pose, Turn, _gradient, _twisted, close_points
 from .queries import ANGLE_TOL
 from .valleys import DISTINCT, Valleys, _depth_b, _depth_n
 
@@ -28,6 +28,13 @@ one is refused (state ``search_failed``), never reported (docs/design.md §33)."
 ROLL_MIN_STEP = 1e-6
 """Smallest rotation increment [rad] tried before a failed roll is reported, or before two
 pivots whose valleys merge in every smaller increment are merged into one contact."""
+STOP_LEVER = 1e-7
+"""A rolled two-point end's load lever about its contact axis, over the contacts' distance,
+is at most this, or its bisection reached ``ANGLE_TOL`` (``moment_of`` of
+:meth:`Rolling.roll_until_contact`); the force view's test is ten times looser."""
+JUMP = 1e-5
+"""Bolt-side move [pitches] of a pivot within one ``ANGLE_TOL`` increment that is a jump to
+another low point of its valley, not a roll (:meth:`Rolling.roll_until_contact`)."""
 MAX_MERGES = 4
 """Most pivot merges (:meth:`Searcher.merged`) one rolling search may go through before it
 is refused (``search_failed``)."""
@@ -313,9 +320,9 @@ class Rolling(Valleys):
         axis_of: Callable[[Pose, list[np.ndarray]], tuple[np.ndarray, np.ndarray]],
         limit: float,
         stop_of: Callable[[Pose, np.ndarray, np.ndarray], float] | None = None,
-        height_of: Callable[[Pose], float] | None = None,
         leaving: list[np.ndarray] | None = None,
         extra: int = 0,
+        moment_of: Callable[[Pose, list[np.ndarray], np.ndarray, np.ndarray], float] | None = None,
     ) -> Turn:
         """Turn the bolt about its rolling pivots until a new contact appears.
 
@@ -326,10 +333,6 @@ class Rolling(Valleys):
         meets it is bisected to :data:`ANGLE_TOL`.  ``stop_of(pose, centre, axis)``: the
         angle from a pose at which the rotation stops anyway (the centre of mass's lowest
         point about the present axis); ``limit``: the largest total angle [rad].
-        ``height_of(pose)``: the height [m] that must descend along the rolled path (the
-        centre of mass's): an increment that raises it is halved, and when it still rises
-        at :data:`ROLL_MIN_STEP` the rotation ends ``"stop"`` there (the rolled pivots move
-        the axis, so the lowest point about one axis is not the lowest point of the path).
 
         Two pivots whose valleys merge after an increment (:meth:`merged`) are an overshoot
         first: the increment is halved.  If they merge down to :data:`ROLL_MIN_STEP`, or
@@ -340,6 +343,16 @@ class Rolling(Valleys):
         is no new contact while the gap at its bolt point stays within :data:`DISTINCT`.
         ``extra``: most contacts met by the close of the new one that are added (the turn's
         ``pivots`` then list them after the old pivots); see ``close`` below.
+
+        ``moment_of(pose, pivots, centre, axis)``: the load's moment about the rolled axis, in
+        the turn's sense, over the load's size and the contacts' distance (a lever ratio).
+        When given it is the stop rule: the rotation ends ``"stop"``
+        where it changes sign (bisected until it is at most :data:`STOP_LEVER` or the
+        increment :data:`ANGLE_TOL`), so a two-point end is an equilibrium about its own
+        contact axis, with the moment restoring beyond it.  Where the sign changes because
+        a pivot jumped to another low point of its valley, both points touch and the turn
+        ends ``"jump"`` with that point as the new contact.  ``stop_of`` then only bounds
+        the increment (twice the rigid turn's lowest point); the rotation does not end there.
         """
         geo = self.geo
         pose, pivots, ok = self.roll(pose, pivots)
@@ -444,30 +457,80 @@ class Rolling(Valleys):
             at, piv = close(pose, [*pivots, point])
             poses[:] = [at]
             return end_turn(0.0, at, piv[:-1], piv[-1], "contact")
-        ceiling = math.inf  # the increment that last had to be halved for the height
+
+        def lever(trial: tuple) -> float:
+            return math.inf if moment_of is None else moment_of(*trial[:4])
+
+        def zero(step: float, trial: tuple) -> tuple[float, tuple, Turn | None] | Turn:
+            """Where within ``step`` the lever changes sign: ``(angle, state, jump)``.
+
+            ``jump``: the sign changed with no zero between two states ``ANGLE_TOL`` apart
+            because a pivot jumped to another low point of its valley (more than
+            :data:`JUMP` ``· P`` on the bolt).  Both low points touch there, so the turn
+            ends ``"jump"``: the pivots before it, and the point after it as the new contact.
+            """
+            lo, hi, lo_t, hi_t, at, t = 0.0, step, state, trial, step, trial
+            while abs(lever(t)) > STOP_LEVER and hi - lo > ANGLE_TOL:
+                at = 0.5 * (lo + hi)
+                t_mid = advance(state, at)
+                if t_mid is None:
+                    return failed(state, phi, at)
+                if merges(t_mid):
+                    return merged_turn(phi + at, t_mid)
+                t = t_mid
+                if lever(t) > 0.0:
+                    lo, lo_t = at, t
+                else:
+                    hi, hi_t = at, t
+            if abs(lever(t)) <= STOP_LEVER:
+                return at, t, None
+            moves = [
+                float(np.linalg.norm(lo_t[0].inverse(p) - hi_t[0].inverse(q)))
+                for p, q in zip(lo_t[1], hi_t[1], strict=True)
+            ]
+            j = int(np.argmax(moves))
+            if moves[j] > JUMP * geo.pitch:
+                new = lo_t[0].apply(hi_t[0].inverse(hi_t[1][j]))
+                # both low points touch: close the pose on them and the other pivots, each
+                # held at its place on the bolt (a roll would slide one into the other)
+                fixed = [lo_t[0].inverse(x) for x in [*lo_t[1], new]]
+                L = math.hypot(geo.length, geo.size.d / 2)
+                tol = DEPTH_TOL * geo.pitch
+                both, ok = close_points(geo.nut_gap, lo_t[0], fixed, L, ROLL_TOL)
+                # a jump of the rolled path (its closing twist switched minima far away,
+                # the valley between overlapping) is no short line: the stop stands there
+                if ok and abs(float(geo.nut_gap(new))) <= tol and self.min_gap(both, [])[0] >= -tol:
+                    piv = [both.apply(x) for x in fixed]
+                    poses.append(both)
+                    return lo, lo_t, Turn(phi + lo, both, piv[:-1], piv[-1], "jump", poses)
+            return at, t, None
+
         while phi < limit - 1e-15:
-            step = min(max(0.5 * g / reach, coarse), limit - phi, ceiling)
+            step = min(max(0.5 * g / reach, coarse), limit - phi)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
-            ending = stop <= step
-            step = min(step, stop)
-            h0 = math.inf if height_of is None else height_of(state[0])
-
-            def rises(trial: tuple, h0: float = h0) -> bool:
-                return height_of is not None and height_of(trial[0]) > h0
-
+            if moment_of is None:
+                ending = stop <= step
+                step = min(step, stop)
+            else:  # overshoot the rigid turn's lowest point: the lever's sign decides
+                ending = False
+                step = min(step, max(2.0 * stop, ROLL_MIN_STEP))
             trial = advance(state, step)
-            # a smaller increment rolls less (a merge may be an overshoot, and a rise of
-            # the centre of mass means its lowest point on the path lies within the step)
-            while (trial is None or merges(trial) or rises(trial)) and step > ROLL_MIN_STEP:
+            # a smaller increment rolls less (a merge may be an overshoot)
+            while (trial is None or merges(trial)) and step > ROLL_MIN_STEP:
                 step, ending = 0.5 * step, False
-                ceiling = step if trial is not None and rises(trial) else ceiling
                 trial = advance(state, step)
             if trial is None:
                 return failed(state, phi, step)
             if merges(trial):
                 return merged_turn(phi + step, trial)
-            if rises(trial):  # the path's lowest point, to within ROLL_MIN_STEP
-                return end_turn(phi, *settle(state), None, "stop")
+            if lever(trial) <= STOP_LEVER:  # the load's moment about the axis turned over
+                found = zero(step, trial)
+                if isinstance(found, Turn):
+                    return found
+                step, trial, jump = found
+                if jump is not None and test(phi + step, trial[0], trial[1])[1] is None:
+                    return jump
+                ending = True
             g_t, point = test(phi + step, trial[0], trial[1])
             if point is not None:
                 lo, hi, hit = 0.0, step, (trial, point)

@@ -192,6 +192,17 @@ def _two_point_axis(
     return axis, moment <= MOMENT_TOL * float(np.linalg.norm(F)) * pitch
 
 
+def load_lever(
+    com: np.ndarray, centre: np.ndarray, axis: np.ndarray, F: np.ndarray, length: float
+) -> float:
+    """The load's moment about the line (``centre``, unit ``axis``) over ``|F| length``.
+
+    ``length`` [m]: the distance of the contacts on the line.  Signed in ``axis``'s sense:
+    positive while the load turns the bolt on about it.
+    """
+    return float(axis @ np.cross(com - centre, F)) / (float(np.linalg.norm(F)) * length)
+
+
 def _curvature(com: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> float:
     v = com - centre
     vperp = v - (v @ axis) * axis
