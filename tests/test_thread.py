@@ -572,9 +572,15 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
         if ca.kind == "face":  # at a kink (an edge) the piece's name is either neighbour's
             assert (ca.bolt_feature, ca.nut_feature) == (cb.bolt_feature, cb.nut_feature)
         # an edge's normal is a difference quotient across its kink: looser (matched only by
-        # its valley, a contact's place and so its normal are not fixed: not compared)
+        # its valley, a contact's place and so its normal are not fixed: not compared); a
+        # non-face contact matched within P/8 along its valley has its normal turned with the
+        # thread by the angle between its image and its match (the helix's own symmetry)
         if near:
-            assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
+            n_a = Q @ ca.normal
+            if ca.kind != "face":
+                dth = math.atan2(cb.point[1], cb.point[0]) - math.atan2(image[1], image[0])
+                n_a = Rotation.from_rotvec([0, 0, dth]).as_matrix() @ n_a
+            assert np.linalg.norm(n_a - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
     assert a.force is not None and b.force is not None and a.force.held == b.force.held
     return "same"
 
@@ -819,22 +825,25 @@ def test_first_contact_of_the_offset_start_is_on_the_chamfer():
 
 
 SWEEP_CURVE = """M8x1.25 6H/6g from above (roll r, yaw 0° and 180°, mu 0.3, 5 g, push 2 N),
-rolling pivots, measured per tilt (yaw 0° | yaw 180°):
+rolling pivots with the moment stop, measured per tilt (yaw 0° | yaw 180°):
 
-- 1°, 6°, 12°: quasi-stable two-point, restoring | stable three-point, held;
-- 18°, 25°, 28°: quasi-stable two-point, restoring | quasi-stable two-point, restoring;
+- 1°, 6°, 12°: stable three-point, held (margins 0.256, 0.257, 0.269 rad; the chamfer edge
+  along the crease of the countersink and a flank, a short line) | stable three-point,
+  held (0.142, 0.143, 0.147 rad);
+- 18°: held (0.272) | three contacts the cones cannot hold;
+- 25°, 28°: held (0.268, 0.264) | held (0.264, 0.257);
 - 30° (the schema's largest tilt): stable three-point, not held | the same.
 
-So every start up to 28° reaches a good state (:func:`~forcedist.thread.sweep.is_good`),
-the held three-point states end between 12° and 18°, and at 30° the bolt lies on the
-countersink and the chamfer edges, three contacts whose cones cannot hold the load."""
+So every start up to 28° but one (18° at yaw 180°) reaches a good state
+(:func:`~forcedist.thread.sweep.is_good`), and at 30° the bolt lies on the countersink
+and the chamfer edges, three contacts whose cones cannot hold the load."""
 
 
 @pytest.mark.slow
 def test_sweep_map_and_stable_fraction_ends(rh):
     """The stable-fraction curve's two ends, 1° against 30° of roll at yaw 0° and 180°
-    (the measured curve: :data:`SWEEP_CURVE`): at 1° both starts reach a good state (yaw 0°
-    quasi-stable and restoring, yaw 180° a held three-point state), at 30° neither (three
+    (the measured curve: :data:`SWEEP_CURVE`): at 1° both starts reach a held three-point
+    state (yaw 0° on a point and the two ends of a short line), at 30° neither (three
     contacts the cones cannot hold), so the stable fraction falls from 1 to 1/2.
     """
     starts = [
@@ -844,8 +853,8 @@ def test_sweep_map_and_stable_fraction_ends(rh):
     assert sum(res.fractions.values()) == pytest.approx(1.0)
     assert len(res.tilts) == 2 and res.stable_fraction.shape == (2,)
     states = [(a.state, a.force.held, a.restoring) for a in res.starts]
-    assert states[0] == ("quasi_stable_two_point", False, True)
-    assert states[1][:2] == ("stable_three_point", True)
+    assert [s[:2] for s in states[:2]] == [("stable_three_point", True)] * 2
+    assert [c.kind for c in res.starts[0].contacts].count("line") == 2
     assert [s[:2] for s in states[2:]] == [("stable_three_point", False)] * 2
     assert res.stable_fraction.tolist() == [1.0, 0.5]
     assert math.degrees(res.good_tilt) == pytest.approx(1.0)
@@ -1143,6 +1152,7 @@ def test_rolling_search_on_seeded_deep_starts(rolling):
             continue
         states.append(a.state)
         _distinct_or_refused(rolling, a)
+    print(f"seeded deep starts: {states}")
     assert len(states) == 9 and "search_failed" not in states
 
 

@@ -164,11 +164,12 @@ def _rolling_search(
     if turn.point is not None:
         pose3 = turn.pose  # three contacts, or more when the close met others
         valleys = None
-        if turn.end == "jump":  # a short line: the jumped pivot's two low points, its ends
-            j = int(np.argmin([np.linalg.norm(p - turn.point) for p in turn.pivots]))
+        j = int(np.argmin([np.linalg.norm(p - turn.point) for p in turn.pivots]))
+        if turn.end == "jump" and len(searcher.merged(pose3, [turn.pivots[j], turn.point])) == 1:
+            # a short line: the jumped pivot's two low points in one valley are its ends
             ends = _jump_ends(searcher, pose3, turn.pivots[j], turn.point)
             met, valleys = [refine(geo, pose3, turn.pivots[1 - j]), *ends], list(turn.pivots)
-        else:
+        else:  # a new contact (a jump to another valley is one too)
             met = [refine(geo, pose3, p) for p in [*turn.pivots, turn.point]]
         com3 = pose3.apply(com_b)
         history.append(Stage("stable_three_point", met, com3, turn.angle))
@@ -242,14 +243,15 @@ def _jump_ends(searcher: Searcher, pose: Pose, a: np.ndarray, b: np.ndarray) -> 
     """The two ends ``a``, ``b`` (world) of the short line contact of a pivot's jump.
 
     Within one ``ANGLE_TOL`` of turn the pivot left one low point of its valley for the
-    other: the bolt's edge lies along a crease of the nut between them.  Each end keeps its
-    place (its depth from the nut's gap there); both take the normal of the exact contact
-    between them (refined from the midpoint: the creases' common normal), docs/design.md §33.
+    other: the contact spans them (along a crease of the nut, or a valley flat between).
+    Each end keeps its place (its depth from the nut's gap there) and takes the normal of
+    the exact contact refined from it (where the bolt's edge crosses the nut's crease, the
+    creases' common normal), docs/design.md §33.
     """
     geo = searcher.geo
-    c = refine(geo, pose, 0.5 * (a + b))
     out = []
     for x in (a, b):
+        c = refine(geo, pose, x)
         _, scale = _gradient(geo.nut_gap, x)
         depth = -float(geo.nut_gap(x)) / max(scale, 1e-300)
         out.append(
