@@ -612,10 +612,11 @@ def _check_screw_inner(s, st: Start, theta: float) -> str:
     return _check_screw(s, st, theta, pair)
 
 
-SCREW_TIES = 2
+SCREW_TIES = 3
 """Flank-only screw pairs of the 50 that may end at another pose of the same state (a
-near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 2 with the
-rolling default (0 with ``pivot="fixed"``)."""
+near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 3 with the
+rolling default and its moment stop (2 under the earlier centre-of-mass stop, 0 with
+``pivot="fixed"``)."""
 
 
 @pytest.mark.slow
@@ -631,9 +632,11 @@ def test_screw_symmetry_on_50_random_starts(half):
     pose of the same state when two candidate contacts tie within the bisection tolerance
     (a crest edge lying along a flank in the play, whose gap is flat along the helix to
     ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
-    (docs/design.md §33).  Measured (seed 17) with the rolling default: 48 same, 2 diverged
-    (both the same state), 0 starts touching the nut's ends, 854 s on two shared cores
-    (with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of 2 is that tie.
+    (docs/design.md §33).  Measured (seed 17) with the rolling default and its moment stop:
+    47 same, 3 diverged (each the same state), 7 starts touching the nut's ends (not
+    checked), 14.5 min on two shared cores (under the earlier centre-of-mass stop 48 same
+    and 2 diverged; with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of
+    3 is that tie.
     """
     rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
@@ -1138,10 +1141,11 @@ def test_contacts_in_one_valley_are_refused(rolling):
 @pytest.mark.slow
 def test_rolling_search_on_seeded_deep_starts(rolling):
     """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
-    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured: 9 clear starts, 3
-    stable three-point (seeds 2, 5, 15) and 6 quasi-stable two-point (step 3 stops where
-    the centre of mass stops descending on the rolled path, before any pivots merge; without
-    that rule all 9 were three-point, 4 after merges), none refused.
+    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured with the moment
+    stop: 9 clear starts, all stable three-point, none refused (under the earlier stop at
+    the centre of mass's lowest point on the rolled path: 3 three-point and 6 quasi-stable
+    two-point whose axis moments did not vanish; with neither rule all 9 were three-point,
+    4 after merges).
     """
     states = []
     for seed in range(16):
@@ -1169,12 +1173,12 @@ def test_the_top_end_rim_is_an_edge():
 
 
 def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
-    """Step 3 ends when the centre of mass stops descending *on the rolled path* (the
+    """Step 3 ends where the load's moment about the rolled contact axis vanishes (the
     rolled pivots move the axis, so the lowest point about one axis is not that of the
-    path).  The M8 start at 1° roll once rolled 30° over the countersink rim with its
-    centre of mass rising by 0.9 mm and its tip 0.8 mm above the nut, and was reported as
-    toppling (``unstable_two_point``); now no increment raises the centre of mass and the
-    tip stays in the entry.
+    path), or at a third contact.  The M8 start at 1° roll once rolled 30° over the
+    countersink rim with its centre of mass rising by 0.9 mm and its tip 0.8 mm above the
+    nut, and was reported as toppling (``unstable_two_point``); now the centre of mass ends
+    no higher than at the two-point stage and the tip stays in the entry.
     """
     from forcedist.thread.queries import PHI_MAX
 
@@ -1193,8 +1197,8 @@ def test_rolling_search_re_reads_a_stalled_flat_valley():
     stalled 89 nm deep and was refused: a move's minima, searched again at the base pose,
     lay lower than the base's (its pattern search had stopped above the bottom of a flat
     flank valley), so no move could look better.  The close now restarts from the base with
-    the lower minima and the start is answered (a quasi-stable two-point state, its centre
-    of mass at the rolled path's lowest point) with every contact within ``DEPTH_TOL · P``.
+    the lower minima and the start is answered (three-point or quasi-stable two-point)
+    with every contact within ``DEPTH_TOL · P``.
     """
     from forcedist.thread.search import Searcher
 
