@@ -572,9 +572,15 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
         if ca.kind == "face":  # at a kink (an edge) the piece's name is either neighbour's
             assert (ca.bolt_feature, ca.nut_feature) == (cb.bolt_feature, cb.nut_feature)
         # an edge's normal is a difference quotient across its kink: looser (matched only by
-        # its valley, a contact's place and so its normal are not fixed: not compared)
+        # its valley, a contact's place and so its normal are not fixed: not compared); a
+        # non-face contact matched within P/8 along its valley has its normal turned with the
+        # thread by the angle between its image and its match (the helix's own symmetry)
         if near:
-            assert np.linalg.norm(Q @ ca.normal - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
+            n_a = Q @ ca.normal
+            if ca.kind != "face":
+                dth = math.atan2(cb.point[1], cb.point[0]) - math.atan2(image[1], image[0])
+                n_a = Rotation.from_rotvec([0, 0, dth]).as_matrix() @ n_a
+            assert np.linalg.norm(n_a - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
     assert a.force is not None and b.force is not None and a.force.held == b.force.held
     return "same"
 
@@ -606,10 +612,11 @@ def _check_screw_inner(s, st: Start, theta: float) -> str:
     return _check_screw(s, st, theta, pair)
 
 
-SCREW_TIES = 2
+SCREW_TIES = 3
 """Flank-only screw pairs of the 50 that may end at another pose of the same state (a
-near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 2 with the
-rolling default (0 with ``pivot="fixed"``)."""
+near-tie, see :func:`test_screw_symmetry_on_50_random_starts`); measured 3 with the
+rolling default and its moment stop (2 under the earlier centre-of-mass stop, 0 with
+``pivot="fixed"``)."""
 
 
 @pytest.mark.slow
@@ -625,9 +632,11 @@ def test_screw_symmetry_on_50_random_starts(half):
     pose of the same state when two candidate contacts tie within the bisection tolerance
     (a crest edge lying along a flank in the play, whose gap is flat along the helix to
     ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
-    (docs/design.md §33).  Measured (seed 17) with the rolling default: 48 same, 2 diverged
-    (both the same state), 0 starts touching the nut's ends, 854 s on two shared cores
-    (with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of 2 is that tie.
+    (docs/design.md §33).  Measured (seed 17) with the rolling default and its moment stop:
+    47 same, 3 diverged (each the same state), 7 starts touching the nut's ends (not
+    checked), 14.5 min on two shared cores (under the earlier centre-of-mass stop 48 same
+    and 2 diverged; with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of
+    3 is that tie.
     """
     rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
@@ -819,22 +828,25 @@ def test_first_contact_of_the_offset_start_is_on_the_chamfer():
 
 
 SWEEP_CURVE = """M8x1.25 6H/6g from above (roll r, yaw 0° and 180°, mu 0.3, 5 g, push 2 N),
-rolling pivots, measured per tilt (yaw 0° | yaw 180°):
+rolling pivots with the moment stop, measured per tilt (yaw 0° | yaw 180°):
 
-- 1°, 6°, 12°: quasi-stable two-point, restoring | stable three-point, held;
-- 18°, 25°, 28°: quasi-stable two-point, restoring | quasi-stable two-point, restoring;
+- 1°, 6°, 12°: stable three-point, held (margins 0.256, 0.257, 0.269 rad; the chamfer edge
+  along the crease of the countersink and a flank, a short line) | stable three-point,
+  held (0.142, 0.143, 0.147 rad);
+- 18°: held (0.272) | three contacts the cones cannot hold;
+- 25°, 28°: held (0.268, 0.264) | held (0.264, 0.257);
 - 30° (the schema's largest tilt): stable three-point, not held | the same.
 
-So every start up to 28° reaches a good state (:func:`~forcedist.thread.sweep.is_good`),
-the held three-point states end between 12° and 18°, and at 30° the bolt lies on the
-countersink and the chamfer edges, three contacts whose cones cannot hold the load."""
+So every start up to 28° but one (18° at yaw 180°) reaches a good state
+(:func:`~forcedist.thread.sweep.is_good`), and at 30° the bolt lies on the countersink
+and the chamfer edges, three contacts whose cones cannot hold the load."""
 
 
 @pytest.mark.slow
 def test_sweep_map_and_stable_fraction_ends(rh):
     """The stable-fraction curve's two ends, 1° against 30° of roll at yaw 0° and 180°
-    (the measured curve: :data:`SWEEP_CURVE`): at 1° both starts reach a good state (yaw 0°
-    quasi-stable and restoring, yaw 180° a held three-point state), at 30° neither (three
+    (the measured curve: :data:`SWEEP_CURVE`): at 1° both starts reach a held three-point
+    state (yaw 0° on a point and the two ends of a short line), at 30° neither (three
     contacts the cones cannot hold), so the stable fraction falls from 1 to 1/2.
     """
     starts = [
@@ -844,8 +856,8 @@ def test_sweep_map_and_stable_fraction_ends(rh):
     assert sum(res.fractions.values()) == pytest.approx(1.0)
     assert len(res.tilts) == 2 and res.stable_fraction.shape == (2,)
     states = [(a.state, a.force.held, a.restoring) for a in res.starts]
-    assert states[0] == ("quasi_stable_two_point", False, True)
-    assert states[1][:2] == ("stable_three_point", True)
+    assert [s[:2] for s in states[:2]] == [("stable_three_point", True)] * 2
+    assert [c.kind for c in res.starts[0].contacts].count("line") == 2
     assert [s[:2] for s in states[2:]] == [("stable_three_point", False)] * 2
     assert res.stable_fraction.tolist() == [1.0, 0.5]
     assert math.degrees(res.good_tilt) == pytest.approx(1.0)
@@ -1008,9 +1020,15 @@ def _distinct_or_refused(searcher, a) -> None:
     lines = kinds.count("line") // 2
     assert len(searcher.merged(a.pose, points)) >= len(points) - lines, a.start
     assert all(c.depth <= tol for c in a.contacts) and searcher.min_gap(a.pose, [])[0] >= -tol
+    from forcedist.thread.rolling import JUMP
+
     for i, p in enumerate(points):
-        for q in points[i + 1 :]:
-            assert np.linalg.norm(p - q) > 1e-6
+        for j, q in enumerate(points[i + 1 :], i + 1):
+            # the two ends of one line (listed together) are distinct places of one valley
+            ends = (
+                kinds[i] == kinds[j] == "line" and j == i + 1 and kinds[:i].count("line") % 2 == 0
+            )
+            assert np.linalg.norm(p - q) > (JUMP * searcher.geo.pitch if ends else 1e-6)
 
 
 def test_merged_pivots_are_one_contact(rh):
@@ -1071,26 +1089,29 @@ def test_three_contacts_tip_over_the_edge_the_load_lies_beyond():
 
 
 def test_rolling_search_merges_pivots_on_a_deep_start(rolling, monkeypatch):
-    """``_deep_start(rng(6))``: step 3 now stops where the centre of mass stops descending
-    on the rolled path (a quasi-stable two-point state, distinct contacts within
-    ``DEPTH_TOL · P``), before its pivots meet.  Without that rule (the turn's ``height_of``
-    dropped) the two rolled pivots fall into one valley (before the merge rule both reached
-    z = -0.65 mm with depths equal to 1e-13 and the start was reported three-point on two
-    identical contacts): the merged pivot is one contact, step 2 runs again about it, and
-    the state found has distinct contacts within ``DEPTH_TOL · P``.
+    """``_deep_start(rng(6))``: step 3 stops where the load's moment about the rolled axis
+    changes sign, here by a jump of a pivot to another low point of its valley, so the
+    state is three-point on the other pivot and the jump's two ends, held by the cones,
+    with distinct contacts within ``DEPTH_TOL · P``.  Without that rule (the turn's
+    ``moment_of`` dropped) the two rolled pivots fall into one valley (before the merge
+    rule both reached z = -0.65 mm with depths equal to 1e-13 and the start was reported
+    three-point on two identical contacts): the merged pivot is one contact, step 2 runs
+    again about it, and the state found has distinct contacts within ``DEPTH_TOL · P``.
     """
     from forcedist.thread.search import Searcher
 
     st = _deep_start(np.random.default_rng(6), GEO)
     a = analyse_start(rolling, st, MU, MASS, PUSH)
-    assert a.state == "quasi_stable_two_point" and a.restoring, a.failure
+    assert a.state == "stable_three_point", a.failure
+    assert [c.kind for c in a.contacts].count("line") == 2
+    assert a.force.held and a.force.margin > 0.0 and a.agree
     _distinct_or_refused(rolling, a)
     turn = Searcher.roll_until_contact
     monkeypatch.setattr(
         Searcher,
         "roll_until_contact",
-        lambda self, pose, pivots, axis_of, limit, stop_of=None, height_of=None, **kw: turn(
-            self, pose, pivots, axis_of, limit, stop_of, **kw
+        lambda self, pose, pivots, axis_of, limit, stop_of=None, leaving=None, extra=0, **kw: turn(
+            self, pose, pivots, axis_of, limit, stop_of, leaving, extra
         ),
     )
     a = analyse_start(rolling, st, MU, MASS, PUSH)
@@ -1120,10 +1141,11 @@ def test_contacts_in_one_valley_are_refused(rolling):
 @pytest.mark.slow
 def test_rolling_search_on_seeded_deep_starts(rolling):
     """Deep starts (seeds 0-15, those clear of the nut at their depth): every answer has
-    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured: 9 clear starts, 3
-    stable three-point (seeds 2, 5, 15) and 6 quasi-stable two-point (step 3 stops where
-    the centre of mass stops descending on the rolled path, before any pivots merge; without
-    that rule all 9 were three-point, 4 after merges), none refused.
+    distinct contacts within ``DEPTH_TOL · P`` or is refused.  Measured with the moment
+    stop: 9 clear starts, all stable three-point, none refused (under the earlier stop at
+    the centre of mass's lowest point on the rolled path: 3 three-point and 6 quasi-stable
+    two-point whose axis moments did not vanish; with neither rule all 9 were three-point,
+    4 after merges).
     """
     states = []
     for seed in range(16):
@@ -1134,6 +1156,7 @@ def test_rolling_search_on_seeded_deep_starts(rolling):
             continue
         states.append(a.state)
         _distinct_or_refused(rolling, a)
+    print(f"seeded deep starts: {states}")
     assert len(states) == 9 and "search_failed" not in states
 
 
@@ -1150,12 +1173,12 @@ def test_the_top_end_rim_is_an_edge():
 
 
 def test_rolling_step_3_keeps_the_centre_of_mass_descending(rolling):
-    """Step 3 ends when the centre of mass stops descending *on the rolled path* (the
+    """Step 3 ends where the load's moment about the rolled contact axis vanishes (the
     rolled pivots move the axis, so the lowest point about one axis is not that of the
-    path).  The M8 start at 1° roll once rolled 30° over the countersink rim with its
-    centre of mass rising by 0.9 mm and its tip 0.8 mm above the nut, and was reported as
-    toppling (``unstable_two_point``); now no increment raises the centre of mass and the
-    tip stays in the entry.
+    path), or at a third contact.  The M8 start at 1° roll once rolled 30° over the
+    countersink rim with its centre of mass rising by 0.9 mm and its tip 0.8 mm above the
+    nut, and was reported as toppling (``unstable_two_point``); now the centre of mass ends
+    no higher than at the two-point stage and the tip stays in the entry.
     """
     from forcedist.thread.queries import PHI_MAX
 
@@ -1174,8 +1197,8 @@ def test_rolling_search_re_reads_a_stalled_flat_valley():
     stalled 89 nm deep and was refused: a move's minima, searched again at the base pose,
     lay lower than the base's (its pattern search had stopped above the bottom of a flat
     flank valley), so no move could look better.  The close now restarts from the base with
-    the lower minima and the start is answered (a quasi-stable two-point state, its centre
-    of mass at the rolled path's lowest point) with every contact within ``DEPTH_TOL · P``.
+    the lower minima and the start is answered (three-point or quasi-stable two-point)
+    with every contact within ``DEPTH_TOL · P``.
     """
     from forcedist.thread.search import Searcher
 
