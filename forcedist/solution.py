@@ -333,6 +333,9 @@ class Solution:
         - A distribution runs the check of the verification gate
           (:func:`forcedist.verify.admissibility`) on :attr:`x`, with the cones the answer
           refers to (``min_friction``: ``mu_required`` at every contact, :attr:`cone_mu`).
+          A weighted ``max_margin`` answer is re-checked in the contacts' own cones; the
+          gate also checked it in the narrower cones of its ``s*``, whose amounts are
+          ``info["admissibility"]`` (docs/design.md §14).
 
         Raises
         ------
