@@ -503,7 +503,7 @@ class Rolling(Valleys):
                     piv = [both.apply(x) for x in fixed]
                     poses.append(both)
                     return lo, lo_t, Turn(phi + lo, both, piv[:-1], piv[-1], "jump", poses)
-            return at, t, None
+            return lo, lo_t, None  # the rolled path jumped: the stop stands before it
 
         while phi < limit - 1e-15:
             step = min(max(0.5 * g / reach, coarse), limit - phi)

@@ -43,11 +43,13 @@ def is_good(a: StartAnalysis) -> bool:
     """Whether a start reaches a designed-for state (see :data:`GOOD`) that the cones hold.
 
     Stable three-point and line states count when the friction cones hold the load;
-    quasi-stable two-point states when their axis moment restores.
+    quasi-stable two-point states when their axis moment restores and the force view
+    confirms them (the five other components balance and the axis moment vanishes).
     """
+    held = a.force is not None and a.force.held
     if a.state == "quasi_stable_two_point":
-        return bool(a.restoring)
-    return a.state in GOOD and a.force is not None and a.force.held
+        return bool(a.restoring) and held
+    return a.state in GOOD and held
 
 
 @dataclass(frozen=True)
