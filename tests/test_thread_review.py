@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import PROBLEMS
 
 import forcedist as fd
 from forcedist.errors import InputError
@@ -182,3 +183,27 @@ def test_a_jump_of_the_rolled_path_is_not_a_good_state():
     p1, p2 = a.contacts[0].point, a.contacts[1].point
     lever = a.force.axis_moment / (MASS * 9.81 + PUSH) / float(np.linalg.norm(p2 - p1))
     assert lever > 1e-3  # the pose before the jump: the load still turns the bolt on
+
+
+def test_a_bisection_state_that_will_not_roll_halves_the_increment():
+    """Review: an M8 start (26° roll, 0.16 mm offset) whose lever's bisection met a state
+    the pivots could not be rolled to was refused (``search_failed``), where a failed roll
+    in the main loop halves the increment; it now halves it too and the start is answered
+    (three contacts, every one within ``1e-6 P`` of both surfaces).
+    """
+    import numpy as np
+
+    from forcedist.thread.analysis import analyse_start
+    from forcedist.thread.states import Start
+    from forcedist.thread.sweep import searcher_for
+
+    geo = fd.load_problem(PROBLEMS / "thread_m8_three_point.toml").geometry
+    st = Start(
+        0.45673579294752625, 0.0, 2.968867493590326, (1.0119100143910159e-4, 1.242107321268981e-4)
+    )
+    a = analyse_start(searcher_for(geo, 0.5), st, 0.3, 0.005, 2.0)
+    assert a.state == "stable_three_point", a.failure
+    for c in a.contacts:
+        assert abs(float(geo.nut_gap(c.point))) <= 1e-6 * geo.pitch
+        assert abs(float(geo.bolt_gap(a.pose.inverse(c.point)))) <= 1e-6 * geo.pitch
+    assert np.isfinite(a.pose.t).all()

@@ -461,20 +461,21 @@ class Rolling(Valleys):
         def lever(trial: tuple) -> float:
             return math.inf if moment_of is None else moment_of(*trial[:4])
 
-        def zero(step: float, trial: tuple) -> tuple[float, tuple, Turn | None] | Turn:
+        def zero(step: float, trial: tuple) -> tuple[float, tuple, Turn | None] | Turn | None:
             """Where within ``step`` the lever changes sign: ``(angle, state, jump)``.
 
             ``jump``: the sign changed with no zero between two states ``ANGLE_TOL`` apart
             because a pivot jumped to another low point of its valley (more than
             :data:`JUMP` ``· P`` on the bolt).  Both low points touch there, so the turn
             ends ``"jump"``: the pivots before it, and the point after it as the new contact.
+            ``None``: a bisection state would not roll (the increment is to be halved).
             """
             lo, hi, lo_t, hi_t, at, t = 0.0, step, state, trial, step, trial
             while abs(lever(t)) > STOP_LEVER and hi - lo > ANGLE_TOL:
                 at = 0.5 * (lo + hi)
                 t_mid = advance(state, at)
-                if t_mid is None:
-                    return failed(state, phi, at)
+                if t_mid is None:  # the main loop retries with a smaller increment
+                    return None
                 if merges(t_mid):
                     return merged_turn(phi + at, t_mid)
                 t = t_mid
@@ -505,8 +506,9 @@ class Rolling(Valleys):
                     return lo, lo_t, Turn(phi + lo, both, piv[:-1], piv[-1], "jump", poses)
             return lo, lo_t, None  # the rolled path jumped: the stop stands before it
 
+        cap = math.inf  # the increment after a bisection state that would not roll
         while phi < limit - 1e-15:
-            step = min(max(0.5 * g / reach, coarse), limit - phi)
+            step = min(max(0.5 * g / reach, coarse), limit - phi, cap)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
             if moment_of is None:
                 ending = stop <= step
@@ -525,6 +527,11 @@ class Rolling(Valleys):
                 return merged_turn(phi + step, trial)
             if lever(trial) <= STOP_LEVER:  # the load's moment about the axis turned over
                 found = zero(step, trial)
+                if found is None:  # as for a failed roll: a smaller increment from here
+                    if step <= ROLL_MIN_STEP:
+                        return failed(state, phi, step)
+                    cap = 0.5 * step
+                    continue
                 if isinstance(found, Turn):
                     return found
                 step, trial, jump = found
@@ -551,7 +558,7 @@ class Rolling(Valleys):
                 at, piv = close(hit[0][0], [*hit[0][1], hit[1]])
                 poses.append(at)
                 return end_turn(phi + hi, at, piv[:-1], piv[-1], "contact")
-            state, phi, g = trial, phi + step, g_t
+            state, phi, g, cap = trial, phi + step, g_t, math.inf
             poses.append(state[0])
             if ending:
                 return end_turn(phi, *settle(state), None, "stop")
