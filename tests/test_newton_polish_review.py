@@ -23,7 +23,7 @@ from conftest import PROBLEMS, ci_examples
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_dual_newton import _loads, _stance, _with_load
-from test_performance_hit import _GENERAL, _fused_only
+from test_performance_hit import _GENERAL, _fused_only, fused_kernel
 
 import forcedist as fd
 from forcedist import polish as fpolish
@@ -237,11 +237,10 @@ def test_a_clear_miss_is_refused_by_the_general_test_too(kind, mu, load, length,
     general test refuses too; whenever it accepts, the general test's forces are its own.
     """
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)
-    d = fd.Distributor(base)
-    kernel = d._kernel
-    if kernel is None or kernel.fused is None:
+    found = fused_kernel(base)
+    if found is None:
         return
-    f = kernel.fused
+    d, kernel, f = found
     for w in _loads(base, mu, length, seed):
         lay = d.layout.with_wrench(w)
         np.testing.assert_array_equal(f.Kn @ w, -(kernel.K @ w))  # the same x

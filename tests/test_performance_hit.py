@@ -8,6 +8,8 @@ the general tests accept: ``ConeCheck.inside``, ``QuickGate.passes`` and
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from conftest import PROBLEMS, ci_examples
@@ -49,6 +51,15 @@ def _fused_only(kernel, layout):
         return kernel.solve(layout)
     finally:
         kernel._solve = general
+
+
+def fused_kernel(base: fd.DistributionProblem) -> tuple[fd.Distributor, Any, Any] | None:
+    """A Distributor of ``base``, its kernel and the kernel's fused test, or ``None``."""
+    d = fd.Distributor(base)
+    kernel = d._kernel
+    if kernel is None or kernel.fused is None:
+        return None
+    return d, kernel, kernel.fused
 
 
 def _edge(d: fd.Distributor, w_in: np.ndarray, w_out: np.ndarray) -> float:

@@ -30,6 +30,15 @@ from forcedist.scaling import BETA_LIMITS, Scaling
 QUAD = PROBLEMS / "quadruped_flat.toml"
 
 
+def both_polishes(base: fd.DistributionProblem, w) -> tuple[fd.Solution, fd.Solution]:
+    """``base`` under the load ``w``, solved fresh (no kept structure) with the dual Newton
+    polish and with the active-set polish, ``fast_path=False``.
+    """
+    q = base.replace(body=fd.Body(mass=0.0, point=base.reference_point, wrench=w))
+    fsolver.clear_structures()
+    return fd.solve(q, fast_path=False), fd.solve(q, fast_path=False, polish="active-set")
+
+
 def _classes(dn: DualNewton, x: np.ndarray) -> set[str]:
     """Where each atom of ``x`` lies: inside its cone, on its boundary, or at the apex."""
     X = x.reshape(-1, 3)
@@ -379,10 +388,7 @@ def test_the_fresh_one_shot_polish_equals_the_active_set_route(n, mu, load, leng
 
     base = strat.scale_problem(_ring(n, mu, seed), load, length)
     for w in _loads(base, mu, length, seed)[:4]:
-        q = base.replace(body=fd.Body(mass=0.0, point=base.reference_point, wrench=w))
-        fsolver.clear_structures()
-        got = fd.solve(q, fast_path=False)
-        want = fd.solve(q, fast_path=False, polish="active-set")
+        got, want = both_polishes(base, w)
         assert got.status == want.status
         if got.solver == f"clarabel + {fsolver.POLISH_LABEL}":
             used = got.info["solver_settings"]

@@ -19,7 +19,7 @@ from conftest import PROBLEMS, ci_examples
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from test_dual_newton import _loads, _stance
-from test_performance_hit import _GENERAL, _fused_only
+from test_performance_hit import _GENERAL, _fused_only, fused_kernel
 from test_performance_lean import _beta_numpy
 
 import forcedist as fd
@@ -96,11 +96,10 @@ def test_the_fused_test_per_cone_decides_as_the_stacked_one(kind, mu, load, leng
     refuses, defers and accepts where the stacked one did, with the same ``x`` and forces.
     """
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)
-    d = fd.Distributor(base)
-    kernel = d._kernel
-    if kernel is None or kernel.fused is None:
+    found = fused_kernel(base)
+    if found is None:
         return
-    f = kernel.fused
+    d, kernel, f = found
     # every cone row holds one non-zero: its product is exact in any order
     assert np.all(np.count_nonzero(f.S[6 : 6 + 3 * f.m], axis=1) <= 1)
     pushes = _loads(base, mu, length, seed)

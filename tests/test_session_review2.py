@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 import strategies as strat
 from test_dual_newton import _loads
-from test_performance_lean import _generic_min_norm, _ring, assert_same_program
+from test_performance_lean import _generic_min_norm, _ring, assert_same_program, both_polishes
 
 import forcedist as fd
 from forcedist.contacts import Atom, new_atom
@@ -120,10 +120,7 @@ def test_the_fresh_route_at_extreme_scales_matches_the_active_set_route():
     ):
         base = strat.scale_problem(_ring(n, mu, seed), load, length)
         for w in _loads(base, mu, length, seed)[:4]:
-            q = base.replace(body=fd.Body(mass=0.0, point=base.reference_point, wrench=w))
-            fsolver.clear_structures()
-            got = fd.solve(q, fast_path=False)
-            want = fd.solve(q, fast_path=False, polish="active-set")
+            got, want = both_polishes(base, w)
             routes[(n > 48, got.solver, got.status)] += 1
             assert got.status == want.status
             if got.status == "optimal":
