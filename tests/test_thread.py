@@ -36,7 +36,7 @@ from forcedist.thread.iso import (
 )
 from forcedist.thread.mesh import chordal_deviation, mesh_length, nut_outer_radius
 from forcedist.thread.refine import refine
-from forcedist.thread.states import Start, _com_min_angle, load_of
+from forcedist.thread.states import Start, _com_min_angle, load_lever, load_of
 from forcedist.thread.sweep import searcher_for, summarise
 
 MU, MASS, PUSH = 0.3, 0.005, 2.0
@@ -537,7 +537,8 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
     """Whole starts under the screw map: ``"entry"`` (not checked: a contact of either lies
     off the helical thread), ``"same"`` (same state, final pose and contacts carried by the
     map) or ``"diverged"`` (same state, another final pose: a near-tie between candidate
-    contacts in the play, decided by the last bits of a refinement).
+    contacts in the play, decided by the last bits of a refinement; or the pose and
+    contacts carried by the map but the force verdict a tie, :data:`LEVER_TIE`).
     """
     a, b = pair or (
         analyse_start(rh, st, MU, MASS, PUSH),
@@ -581,8 +582,31 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
                 dth = math.atan2(cb.point[1], cb.point[0]) - math.atan2(image[1], image[0])
                 n_a = Rotation.from_rotvec([0, 0, dth]).as_matrix() @ n_a
             assert np.linalg.norm(n_a - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
-    assert a.force is not None and b.force is not None and a.force.held == b.force.held
+    assert a.force is not None and b.force is not None
+    if a.force.held != b.force.held:  # only where the verdict is a tie in either run
+        assert min(_edge_lever(a, geo), _edge_lever(b, geo)) < LEVER_TIE, (st, theta)
+        return "diverged"
     return "same"
+
+
+LEVER_TIE = 1e-4
+"""A force verdict is a tie when the load's line passes an edge of the support (two of its
+contacts) within this fraction of the edge's length: the pose's uncertainty of a
+near-tie in the play (nanometres to a micrometre) can put it on either side.  Measured: a
+half-turn pair (seed 16) at three contacts, a crest edge and a 0.65 µm line across the
+bolt, with edge levers 2.5e-6 and 3.6e-6, held at 0.20 rad in one run and not in the other."""
+
+
+def _edge_lever(a, geo: ThreadGeometry) -> float:
+    """The least ``|load_lever|`` about an edge (two contacts) of ``a``'s support."""
+    com, F = a.pose.apply(geo.mass_centre), load_of(MASS, PUSH)
+    out = math.inf
+    for i, ci in enumerate(a.contacts):
+        for ck in a.contacts[i + 1 :]:
+            d = float(np.linalg.norm(ck.point - ci.point))
+            u = (ck.point - ci.point) / d
+            out = min(out, abs(load_lever(com, ci.point, u, F, d)))
+    return out
 
 
 def test_screw_symmetry_on_a_whole_segment_start(half):
@@ -632,11 +656,11 @@ def test_screw_symmetry_on_50_random_starts(half):
     pose of the same state when two candidate contacts tie within the bisection tolerance
     (a crest edge lying along a flank in the play, whose gap is flat along the helix to
     ~1e-12 m over tens of µm), so the last bits of the refinement pick the pivot
-    (docs/design.md §33).  Measured (seed 17) with the rolling default and its moment stop:
-    47 same, 3 diverged (each the same state), 7 starts touching the nut's ends (not
-    checked), 14.5 min on two shared cores (under the earlier centre-of-mass stop 48 same
-    and 2 diverged; with ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of
-    3 is that tie.
+    (docs/design.md §33).  Measured (seed 17) with the rolling default, its moment stop
+    and the jump rules: 48 same, 2 diverged (each the same state), 5 starts touching the
+    nut's ends (not checked), about 10 min on two shared cores (before the jump rules 47
+    same and 3 diverged; under the earlier centre-of-mass stop 48 same and 2 diverged; with
+    ``pivot="fixed"``: 50 same, 0 diverged, 97 s); the allowance of 3 is that tie.
     """
     rng = np.random.default_rng(17)
     count = {"same": 0, "diverged": 0, "entry": 0}
@@ -741,8 +765,9 @@ def test_half_turn_on_30_random_starts(half):
     """30 seeded random starts of the bolt segment (every contact on a helical flank, clear of
     the nut's ends): the half-turn start reaches the same state, and at least 27 of 30 the
     screw image of the pose and contacts (the others a near-tie in the play: at most 3).
-    Measured with the rolling default (seed 16): 30 same, 0 diverged, 0 entry, 305 s on
-    two shared cores.
+    Measured with the rolling default (seed 16): 29 same, 1 diverged (the force verdict a
+    tie, :data:`LEVER_TIE`), 0 entry, 346 s on two shared cores (before the jump rules of
+    docs/design.md §33 were widened: 30 same).
     """
     rng = np.random.default_rng(16)
     count = {"same": 0, "diverged": 0, "entry": 0}

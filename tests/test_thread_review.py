@@ -128,61 +128,31 @@ def test_load_lever_is_positive_while_the_load_turns_the_bolt_on():
     assert load_lever(np.array([0.0, 0.0, 5e-3]), c, a, F, 4e-3) == 0.0
 
 
-def test_close_points_closes_fixed_bolt_points_or_says_it_could_not():
-    """``close_points``: three bolt points held on the bolt, a pose 0.1 mm above and tilted
-    over the plane ``z = 0``, are brought onto it (every gap within the tolerance, the pose
-    a rigid motion); a gap that cannot vanish gives ``ok = False`` within its iterations.
-    """
-    import numpy as np
-    from scipy.spatial.transform import Rotation
-
-    from forcedist.thread.contact import Pose, close_points
-
-    pts = [np.array([1e-3, 0.0, 0.0]), np.array([-1e-3, 1e-3, 0.0]), np.array([0.0, -2e-3, 0.0])]
-    R = Rotation.from_rotvec([0.01, -0.02, 0.3]).as_matrix()
-    pose = Pose(R, np.array([0.0, 0.0, 1e-4]))
-
-    def plane(x):
-        return x[..., 2]
-
-    at, ok = close_points(plane, pose, pts, 5e-3, 1e-12)
-    assert ok
-    assert max(abs(float(plane(at.apply(x)))) for x in pts) <= 1e-12
-    assert np.allclose(at.R @ at.R.T, np.eye(3), atol=1e-12)
-    _, ok = close_points(lambda x: np.abs(x[..., 2]) + 1e-3, pose, pts, 5e-3, 1e-12)
-    assert not ok
-
-
 @pytest.mark.slow
-def test_a_jump_of_the_rolled_path_is_not_a_good_state():
-    """A bolt-segment start whose rolled path jumps (its closing twist switches to a
-    minimum 0.7 mm away, the close on both places overlapping) stops before the jump:
-    quasi-stable geometrically, but the force view disagrees (the axis moment does not
-    vanish) and the design view does not count it (review: it counted as good).
+def test_a_jump_of_the_rolled_path_is_a_three_point_state():
+    """A bolt-segment start whose pivot jumps 0.7 mm along its valley: before, the close on
+    both places overlapped and the search stopped before the jump, quasi-stable with an
+    axis moment of 0.37 ``|F| |p2 - p1|`` (no equilibrium; review: it counted as good).
+    Now the new place is 6.6 nm open at the pose before the jump (within ``δ``), and the
+    state there is three-point: no contact deeper than ``DEPTH_TOL · P``, no overlap on the
+    spans between them, and the force view's verdict (not held) reported as a disagreement.
     """
-    import sys
-    from pathlib import Path
-
     import numpy as np
-
-    sys.path.insert(0, str(Path(__file__).parent))
     from test_thread import HALF_GEO, MASS, MU, PUSH, _inner_start
 
     from forcedist.thread.analysis import analyse_start
+    from forcedist.thread.rolling import DEPTH_TOL
     from forcedist.thread.sweep import is_good, searcher_for
+    from forcedist.thread.valleys import DISTINCT
 
-    a = analyse_start(
-        searcher_for(HALF_GEO, 0.5),
-        _inner_start(np.random.default_rng(24), HALF_GEO, 0.3),
-        MU,
-        MASS,
-        PUSH,
-    )
-    assert a.state == "quasi_stable_two_point"
-    assert not a.agree and not a.force.held and not is_good(a)
-    p1, p2 = a.contacts[0].point, a.contacts[1].point
-    lever = a.force.axis_moment / (MASS * 9.81 + PUSH) / float(np.linalg.norm(p2 - p1))
-    assert lever > 1e-3  # the pose before the jump: the load still turns the bolt on
+    half = searcher_for(HALF_GEO, 0.5)
+    a = analyse_start(half, _inner_start(np.random.default_rng(24), HALF_GEO, 0.3), MU, MASS, PUSH)
+    tol = DEPTH_TOL * HALF_GEO.pitch
+    assert a.state == "stable_three_point" and a.failure == ""
+    gaps = [float(HALF_GEO.nut_gap(c.point)) for c in a.contacts]
+    assert all(-tol <= g <= tol for g in gaps[:-1]) and -tol <= gaps[-1] <= DISTINCT
+    assert half.span_min(a.pose, [a.pose.inverse(c.point) for c in a.contacts])[0] >= -tol
+    assert not a.force.held and not a.agree and not is_good(a)
 
 
 def test_a_bisection_state_that_will_not_roll_halves_the_increment():

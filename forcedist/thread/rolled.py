@@ -150,7 +150,7 @@ def _rolling_search(
         path.extend(_com_path(turn.poses, com_b, path_points))
         if turn.end == "failed":
             return _failed(start, turn, history, path, "step 3")
-        if turn.end == "merged":
+        if turn.end in ("merged", "axis"):  # go on about the pivots left (a new axis)
             pivots, pose, merges = turn.pivots, turn.pose, merges + 1
             count[0] = merges
             if merges > MAX_MERGES:
@@ -164,12 +164,9 @@ def _rolling_search(
     if turn.point is not None:
         pose3 = turn.pose  # three contacts, or more when the close met others
         valleys = None
-        j = int(np.argmin([np.linalg.norm(p - turn.point) for p in turn.pivots]))
-        if turn.end == "jump" and len(searcher.merged(pose3, [turn.pivots[j], turn.point])) == 1:
-            # a short line: the jumped pivot's two low points in one valley are its ends
-            ends = _jump_ends(searcher, pose3, turn.pivots[j], turn.point)
-            met, valleys = [refine(geo, pose3, turn.pivots[1 - j]), *ends], list(turn.pivots)
-        else:  # a new contact (a jump to another valley is one too)
+        if turn.end == "jump":  # the contact spans a valley's places where one is flat
+            met, valleys = _jump_contacts(searcher, pose3, turn.pivots, turn.point)
+        else:  # a new contact, and any the close met
             met = [refine(geo, pose3, p) for p in [*turn.pivots, turn.point]]
         com3 = pose3.apply(com_b)
         history.append(Stage("stable_three_point", met, com3, turn.angle))
@@ -180,13 +177,13 @@ def _rolling_search(
     end = turn.pose
     c1, c2 = (refine(geo, end, p) for p in turn.pivots)
     com_end = end.apply(com_b)
-    if turn.end == "stop":
+    if turn.end in ("stop", "kink"):
         state, restoring = "quasi_stable_two_point", True
     else:
         state, restoring = "unstable_two_point", False
     history.append(Stage(state, [c1, c2], com_end, turn.angle))
     res = _checked_finish(searcher, start, state, [c1, c2], end, history, path, F, mu)
-    return _set(res, restoring, axis3(end, turn.pivots))
+    return _set(_kinked(res, turn), restoring, axis3(end, turn.pivots))
 
 
 def _line_pivot(
@@ -239,25 +236,61 @@ def _end_contact(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact
     return ThreadContact(x, normal, "line", c.bolt_feature, c.nut_feature, depth, x, normal)
 
 
-def _jump_ends(searcher: Searcher, pose: Pose, a: np.ndarray, b: np.ndarray) -> list[ThreadContact]:
-    """The two ends ``a``, ``b`` (world) of the short line contact of a pivot's jump.
+def _jump_contacts(
+    searcher: Searcher,
+    pose: Pose,
+    pivots: list[np.ndarray],
+    point: np.ndarray,
+    line_ends: list[ThreadContact] | None = None,
+) -> tuple[list[ThreadContact], list[np.ndarray]]:
+    """The contacts of a turn ended ``"jump"``, and one point of each of their valleys.
 
-    Within one ``ANGLE_TOL`` of turn the pivot left one low point of its valley for the
-    other: the contact spans them (along a crease of the nut, or a valley flat between).
-    Each end keeps its place (its depth from the nut's gap there) and takes the normal of
+    ``pivots`` (world) are the rolled pivots and ``point`` the place jumped to.  The points
+    are grouped by valley (:meth:`~.valleys.Valleys.outside_basins`).  A point
+    alone in its valley is refined as any contact; the points of a valley holding several
+    span it as a short line, each an end at its place (:func:`_kept_end`).  The group of
+    the place jumped to comes last.  ``line_ends``: the turn was about a line whose valley
+    is the first pivot's; its ends stand for that pivot (docs/design.md §33).
+    """
+    members = [*pivots, point]
+    anchors: list[np.ndarray] = []
+    groups: list[list[int]] = []
+    for i, x in enumerate(members):
+        for k, a in enumerate(anchors):
+            if not searcher.outside_basins(pose, x[None, :], [a])[0]:
+                groups[k].append(i)
+                break
+        else:
+            anchors.append(x)
+            groups.append([i])
+    order = sorted(range(len(groups)), key=lambda k: len(pivots) in groups[k])
+    contacts: list[ThreadContact] = []
+    valleys: list[np.ndarray] = []  # a lone contact's refined point: it may have moved
+    for k in order:
+        g = groups[k]
+        if line_ends is not None and g[0] == 0:
+            contacts += [*line_ends, *(_kept_end(searcher, pose, members[i]) for i in g[1:])]
+            valleys.append(anchors[k])
+        elif len(g) == 1:
+            contacts.append(refine(searcher.geo, pose, members[g[0]]))
+            valleys.append(contacts[-1].point)
+        else:
+            contacts += [_kept_end(searcher, pose, members[i]) for i in g]
+            valleys.append(anchors[k])
+    return contacts, valleys
+
+
+def _kept_end(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact:
+    """An end ``x`` (world) of the short line a jump spans, as a ``line`` contact.
+
+    The point keeps its place (its depth from the nut's gap there) and takes the normal of
     the exact contact refined from it (where the bolt's edge crosses the nut's crease, the
     creases' common normal), docs/design.md §33.
     """
-    geo = searcher.geo
-    out = []
-    for x in (a, b):
-        c = refine(geo, pose, x)
-        _, scale = _gradient(geo.nut_gap, x)
-        depth = -float(geo.nut_gap(x)) / max(scale, 1e-300)
-        out.append(
-            ThreadContact(x, c.normal, "line", c.bolt_feature, c.nut_feature, depth, x, c.normal)
-        )
-    return out
+    c = refine(searcher.geo, pose, x)
+    _, scale = _gradient(searcher.geo.nut_gap, x)
+    depth = -float(searcher.geo.nut_gap(x)) / max(scale, 1e-300)
+    return ThreadContact(x, c.normal, "line", c.bolt_feature, c.nut_feature, depth, x, c.normal)
 
 
 def _line_axis(
@@ -351,7 +384,7 @@ def _line_step(
     path.extend(_com_path(turn.poses, com_b, path_points))
     if turn.end == "failed":
         return _failed(start, turn, history, path, "step 3 (line)")
-    if turn.end == "merged":
+    if turn.end in ("merged", "axis"):  # go on from the pivots left
         count[0] += 1
         if count[0] > MAX_MERGES:
             return _failed(start, _too_many(turn), history, path, "step 3 (line)")
@@ -361,25 +394,42 @@ def _line_step(
     ends = [_end_contact(searcher, end, x) for x in (a, b)]
     centre, u = _line_axis(searcher, end, turn.pivots[0], F)
     valleys = [turn.pivots[0]]
-    if turn.point is not None and turn.end != "jump":  # the third contact, and any the close met
+    if turn.point is not None and turn.end == "jump":  # the line's low point jumped
+        contacts, valleys = _jump_contacts(searcher, end, turn.pivots, turn.point, ends)
+        state, restoring = "stable_three_point", None
+    elif turn.point is not None:  # the third contact, and any the close met
         others = [*turn.pivots[1:], turn.point]
         contacts = [*ends, *(refine(geo, end, x) for x in others)]
         state, restoring = "stable_three_point", None
         valleys += others
     else:
         contacts = ends
-        restoring = turn.end in ("stop", "jump")
+        restoring = turn.end in ("stop", "kink")
         state = "quasi_stable_two_point" if restoring else "unstable_two_point"
     history.append(Stage(state, contacts, end.apply(com_b), turn.angle))
     res = _checked_finish(
         searcher, start, state, contacts, end, history, path, F, mu, valleys=valleys
     )
-    return _set(res, restoring, (centre, u))
+    return _set(_kinked(res, turn), restoring, (centre, u))
+
+
+def _kinked(res: StartAnalysis, turn: Turn) -> StartAnalysis:
+    """The note of a quasi-stable end before a jump of the rolled path, saying so.
+
+    ``turn.end == "kink"``: the force view's disagreement gets its reason (§33).
+    """
+    if turn.end == "kink" and res.state == "quasi_stable_two_point" and not res.agree:
+        why = (
+            "the rolled path jumps here (a kink minimum of the centre of mass's height, "
+            "no equilibrium about the contact axis)"
+        )
+        res.note = f"{why}; {res.note}" if res.note else why
+    return res
 
 
 def _too_many(turn: Turn) -> Turn:
     """The refusal of a search whose pivots kept merging."""
-    why = f"the pivots merged more than {MAX_MERGES} times"
+    why = f"the pivots merged (or a turn's axis turned over) more than {MAX_MERGES} times"
     return Turn(turn.angle, turn.pose, turn.pivots, None, "failed", turn.poses, why)
 
 

@@ -35,9 +35,13 @@ is at most this, or its bisection reached ``ANGLE_TOL`` (``moment_of`` of
 JUMP = 1e-5
 """Bolt-side move [pitches] of a pivot within one ``ANGLE_TOL`` increment that is a jump to
 another low point of its valley, not a roll (:meth:`Rolling.roll_until_contact`)."""
+AXIS_TURN = 0.5
+"""A lever's sign change across two states whose axes are within 60° of opposite
+(cosine below ``-AXIS_TURN``) is the axis's sense flipping, not the load's moment: the
+turn ends ``"axis"`` (:meth:`Rolling.roll_until_contact`)."""
 MAX_MERGES = 4
-"""Most pivot merges (:meth:`Searcher.merged`) one rolling search may go through before it
-is refused (``search_failed``)."""
+"""Most pivot merges (:meth:`Searcher.merged`) and restarts of a turn whose axis turned over
+(``"axis"``) one rolling search may go through before it is refused (``search_failed``)."""
 SIDE_H0 = 1.0 / 256.0
 """First step [pitches] of a pivot's nut-side minimum search (:meth:`Searcher.roll`)."""
 SIDE_NEAR = 1.0 / 16.0
@@ -346,13 +350,14 @@ class Rolling(Valleys):
 
         ``moment_of(pose, pivots, centre, axis)``: the load's moment about the rolled axis, in
         the turn's sense, over the load's size and the contacts' distance (a lever ratio).
-        When given it is the stop rule: the rotation ends ``"stop"``
-        where it changes sign (bisected until it is at most :data:`STOP_LEVER` or the
-        increment :data:`ANGLE_TOL`), so a two-point end is an equilibrium about its own
-        contact axis, with the moment restoring beyond it.  Where the sign changes because
-        a pivot jumped to another low point of its valley, both points touch and the turn
-        ends ``"jump"`` with that point as the new contact.  ``stop_of`` then only bounds
-        the increment (twice the rigid turn's lowest point); the rotation does not end there.
+        When given it is the stop rule: the rotation ends ``"stop"`` (``"kink"`` before a
+        jump of the rolled path) where it changes sign (bisected until it is at most
+        :data:`STOP_LEVER` or the increment :data:`ANGLE_TOL`), so a two-point end is an
+        equilibrium about its own contact axis, with the moment restoring beyond it. Where
+        the sign changes because a pivot jumped to another low point of its valley, both
+        points touch and the turn ends ``"jump"`` with that point as the new contact.
+        ``stop_of`` then only bounds the increment (twice the rigid turn's lowest point);
+        the rotation does not end there.
         """
         geo = self.geo
         pose, pivots, ok = self.roll(pose, pivots)
@@ -466,9 +471,12 @@ class Rolling(Valleys):
 
             ``jump``: the sign changed with no zero between two states ``ANGLE_TOL`` apart
             because a pivot jumped to another low point of its valley (more than
-            :data:`JUMP` ``· P`` on the bolt).  Both low points touch there, so the turn
-            ends ``"jump"``: the pivots before it, and the point after it as the new contact.
-            ``None``: a bisection state would not roll (the increment is to be halved).
+            :data:`JUMP` ``· P`` on the bolt): the turn ends ``"jump"`` where that point
+            touches (:func:`jumped`), or the stop stands before the jump (a kink).  A
+            turn ``"axis"``: the two states' axes are within 60° of opposite (the sense
+            kept from the increment's start is arbitrary where the axis turned about 90°
+            within it), so the sign is the axis's, not the load's.  ``None``: a bisection
+            state would not roll (the increment is to be halved).
             """
             lo, hi, lo_t, hi_t, at, t = 0.0, step, state, trial, step, trial
             while abs(lever(t)) > STOP_LEVER and hi - lo > ANGLE_TOL:
@@ -485,28 +493,74 @@ class Rolling(Valleys):
                     hi, hi_t = at, t
             if abs(lever(t)) <= STOP_LEVER:
                 return at, t, None
+            if float(lo_t[3] @ hi_t[3]) < -AXIS_TURN:  # the axis's sense flipped, not the load's
+                poses.append(lo_t[0])
+                return Turn(phi + lo, lo_t[0], list(lo_t[1]), None, "axis", poses)
             moves = [
                 float(np.linalg.norm(lo_t[0].inverse(p) - hi_t[0].inverse(q)))
                 for p, q in zip(lo_t[1], hi_t[1], strict=True)
             ]
             j = int(np.argmax(moves))
             if moves[j] > JUMP * geo.pitch:
-                new = lo_t[0].apply(hi_t[0].inverse(hi_t[1][j]))
-                # both low points touch: close the pose on them and the other pivots, each
-                # held at its place on the bolt (a roll would slide one into the other)
-                fixed = [lo_t[0].inverse(x) for x in [*lo_t[1], new]]
-                L = math.hypot(geo.length, geo.size.d / 2)
-                tol = DEPTH_TOL * geo.pitch
-                both, ok = close_points(geo.nut_gap, lo_t[0], fixed, L, ROLL_TOL)
-                # a jump of the rolled path (its closing twist switched minima far away,
-                # the valley between overlapping) is no short line: the stop stands there
-                if ok and abs(float(geo.nut_gap(new))) <= tol and self.min_gap(both, [])[0] >= -tol:
-                    piv = [both.apply(x) for x in fixed]
-                    poses.append(both)
-                    return lo, lo_t, Turn(phi + lo, both, piv[:-1], piv[-1], "jump", poses)
-            return lo, lo_t, None  # the rolled path jumped: the stop stands before it
+                found = jumped(lo, lo_t, hi_t[0].inverse(hi_t[1][j]))
+                if found is not None:
+                    return found
+                kink[0] = True  # the rolled path jumped: the stop stands before it
+            return lo, lo_t, None
+
+        def jumped(lo: float, lo_t: tuple, xb: np.ndarray) -> tuple | Turn | None:
+            """The jump's state, the bolt point ``xb`` (bolt frame) of the pivot's new place.
+
+            At the state ``lo_t`` before the jump the new place's gap is within ``δ`` and
+            ``-DEPTH_TOL · P``: both places touch there (the new one open by at most ``δ``, as
+            a line's ends may be).  If it already overlaps, it met the nut earlier, inside
+            the pivot's valley where the contact test does not look: the angle where its
+            gap crosses zero is bisected (to ``DEPTH_TOL · P`` or ``ANGLE_TOL``), and the
+            state there is the jump's.  That pose is closed on the pivots and the new place
+            (:func:`~.contact.close_points`); the closed pose, or else the pose as it was,
+            is the jump's end if no test point and no span between the places
+            (:meth:`span_min`) overlaps beyond ``DEPTH_TOL · P``.  ``None``: neither is (or
+            the new place is farther than ``δ``): a kink; a failed turn: the new place
+            overlaps at the increment's start too.
+            """
+            tol = DEPTH_TOL * geo.pitch
+            g_lo = float(geo.nut_gap(lo_t[0].apply(xb)))
+            if g_lo > DISTINCT:
+                return None
+            if g_lo < -tol:
+                if float(geo.nut_gap(state[0].apply(xb))) < -tol:
+                    why = "a low point of a pivot's valley overlaps the nut before the jump"
+                    return Turn(phi, state[0], state[1], None, "failed", poses, why)
+                a, b, lo, lo_t = 0.0, lo, 0.0, state
+                while b - a > ANGLE_TOL:
+                    mid = 0.5 * (a + b)
+                    t_mid = advance(state, mid)
+                    if t_mid is None:
+                        return None
+                    if merges(t_mid):
+                        return merged_turn(phi + mid, t_mid)
+                    g_mid = float(geo.nut_gap(t_mid[0].apply(xb)))
+                    if g_mid < -tol:
+                        b = mid
+                    else:
+                        a, lo, lo_t = mid, mid, t_mid
+                        if g_mid <= tol:
+                            break
+            base = lo_t[0]
+            held = [*(base.inverse(x) for x in lo_t[1]), xb]
+            # closed on the pivots and the new place, each held at its point of the bolt (a
+            # roll would slide one into the other), or else as it is
+            L = math.hypot(geo.length, geo.size.d / 2)
+            closed, ok = close_points(geo.nut_gap, base, held, L, ROLL_TOL)
+            for at in ([closed] if ok else []) + [base]:
+                if self.min_gap(at, [])[0] >= -tol and self.span_min(at, held)[0] >= -tol:
+                    piv = [at.apply(x) for x in held]
+                    poses.append(at)
+                    return lo, lo_t, Turn(phi + lo, at, piv[:-1], piv[-1], "jump", poses)
+            return None
 
         cap = math.inf  # the increment after a bisection state that would not roll
+        kink = [False]  # the stop stands before a jump of the rolled path
         while phi < limit - 1e-15:
             step = min(max(0.5 * g / reach, coarse), limit - phi, cap)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
@@ -561,5 +615,5 @@ class Rolling(Valleys):
             state, phi, g, cap = trial, phi + step, g_t, math.inf
             poses.append(state[0])
             if ending:
-                return end_turn(phi, *settle(state), None, "stop")
+                return end_turn(phi, *settle(state), None, "kink" if kink[0] else "stop")
         return end_turn(phi, *settle(state), None, "limit")

@@ -129,7 +129,8 @@ class StartAnalysis:
         ``search_failed``: why the search could not keep its pivots in contact (the
         ``contacts`` and ``pose`` are the last ones it trusted, not a state); else ``""``.
     merges
-        How often the rolling search merged pivots that rolled into one valley.
+        How often the rolling search merged pivots that rolled into one valley, or
+        restarted a turn whose axis turned over (docs/design.md §33).
     """
 
     start: Start

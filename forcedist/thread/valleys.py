@@ -35,6 +35,9 @@ BASIN_CHUNKS = 8
 LINE_VALLEY = 1.0 / 8.0
 """Arc length [pitches] of a contact's valley along the helix, within :data:`DISTINCT` of
 its bottom, from which the contact is a line (:meth:`Valleys.valley_extent`)."""
+SPAN_SAMPLES = 65
+"""Samples of the exact gap on each span between two contact points
+(:meth:`Valleys.span_min`)."""
 LINE_STEP = 1.0 / 256.0
 """Arc step [pitches] of the samples of :meth:`Valleys.valley_extent`."""
 
@@ -207,6 +210,40 @@ class Valleys(ThreadQueries):
             for k in (lo, hi)
         ]
         return ends[0], ends[1], (hi - lo) * dth * math.hypot(r, slope)
+
+    def span_min(self, pose: Pose, points: list[np.ndarray]) -> tuple[float, np.ndarray]:
+        """Least exact gap [m] on the bolt surface between every two of ``points``, and where.
+
+        ``points`` (bolt frame) [m] are joined as :meth:`span_params` says and the exact gap
+        sampled there (:meth:`surface_gap`); the place is returned as its ``(θ, z)``.  The
+        test points alone see such a span only at mesh vertices.
+        """
+        th, z = self.span_params(points)
+        g = self.surface_gap(pose, th, z)
+        j = np.unravel_index(int(np.argmin(g)), g.shape)
+        return float(g[j]), np.array([th[j], z[j]])
+
+    def span_params(self, points: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Bolt parameters ``(θ, z)`` [rad, m] of the spans between every two ``points``.
+
+        Each pair (bolt frame) is joined by a straight line in ``(θ, z)``, one row of
+        :data:`SPAN_SAMPLES` samples per pair.  Of the angle's turns ``Δθ + 2πk`` (``k`` in
+        -1, 0, 1) the one nearest the helix's ``Δz / (dz/dθ)`` is taken, so two points of
+        one crest or flank line are joined along it, the long way round if need be.
+        """
+        geo = self.geo
+        xb = np.array(points, dtype=float)
+        q = np.column_stack([np.arctan2(xb[:, 1], xb[:, 0]), xb[:, 2]])
+        i, k = np.triu_indices(len(points), 1)
+        t = np.linspace(0.0, 1.0, SPAN_SAMPLES)[None, :]
+        slope = geo.hand * geo.lead / (2 * math.pi)  # dz/dθ along the helix
+        turns = (q[k, 0] - q[i, 0] + math.pi) % (2 * math.pi) - math.pi
+        turns = turns[:, None] + 2 * math.pi * np.array([-1.0, 0.0, 1.0])[None, :]
+        along = np.abs(slope * turns - (q[k, 1] - q[i, 1])[:, None])
+        dth = turns[np.arange(len(i)), np.argmin(along, axis=1)]
+        th = q[i, 0][:, None] + t * dth[:, None]
+        z = q[i, 1][:, None] + t * (q[k, 1] - q[i, 1])[:, None]
+        return th, z
 
     def merged(self, pose: Pose, points: list[np.ndarray]) -> list[np.ndarray]:
         """The distinct ones of the contact ``points`` (world) at ``pose``, in order.
