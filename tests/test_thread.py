@@ -583,15 +583,16 @@ def _check_screw(rh, st: Start, theta: float, pair: tuple | None = None) -> str:
                 n_a = Rotation.from_rotvec([0, 0, dth]).as_matrix() @ n_a
             assert np.linalg.norm(n_a - cb.normal) < (1e-4 if ca.kind == "face" else 1e-2)
     assert a.force is not None and b.force is not None
-    if a.force.held != b.force.held:  # only where the verdict is a tie in either run
+    if a.force.held != b.force.held:  # only a three-contact verdict that is a tie
+        assert len(a.contacts) == 3, (st, theta)  # (every pair of three is an edge)
         assert min(_edge_lever(a, geo), _edge_lever(b, geo)) < LEVER_TIE, (st, theta)
         return "diverged"
     return "same"
 
 
 LEVER_TIE = 1e-4
-"""A force verdict is a tie when the load's line passes an edge of the support (two of its
-contacts) within this fraction of the edge's length: the pose's uncertainty of a
+"""A three-contact force verdict is a tie when the load's line passes an edge of the support
+(two of its contacts) within this fraction of the edge's length: the pose's uncertainty of a
 near-tie in the play (nanometres to a micrometre) can put it on either side.  Measured: a
 half-turn pair (seed 16) at three contacts, a crest edge and a 0.65 µm line across the
 bolt, with edge levers 2.5e-6 and 3.6e-6, held at 0.20 rad in one run and not in the other."""

@@ -106,7 +106,7 @@ def test_a_jump_to_a_place_beyond_delta_is_a_kink(half, monkeypatch):
     monkeypatch.setattr(rolling, "DISTINCT", 1e-12)
     a = analyse_start(half, POINT_JUMP, MU, MASS, PUSH)
     assert a.state == "quasi_stable_two_point"
-    assert a.note.startswith("the rolled path jumps here")
+    assert a.note.startswith("the load's moment about the contact axis changes sign here")
     assert not a.agree and not is_good(a)
     p1, p2 = (c.point for c in a.contacts)
     assert a.force.axis_moment / (MASS * 9.81 + PUSH) / float(np.linalg.norm(p2 - p1)) > 1e-2

@@ -128,6 +128,31 @@ def test_load_lever_is_positive_while_the_load_turns_the_bolt_on():
     assert load_lever(np.array([0.0, 0.0, 5e-3]), c, a, F, 4e-3) == 0.0
 
 
+def test_close_points_closes_fixed_bolt_points_or_says_it_could_not():
+    """``close_points``: three bolt points held on the bolt, a pose 0.1 mm above and tilted
+    over the plane ``z = 0``, are brought onto it (every gap within the tolerance, the pose
+    a rigid motion); a gap that cannot vanish gives ``ok = False`` within its iterations.
+    """
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from forcedist.thread.contact import Pose, close_points
+
+    pts = [np.array([1e-3, 0.0, 0.0]), np.array([-1e-3, 1e-3, 0.0]), np.array([0.0, -2e-3, 0.0])]
+    R = Rotation.from_rotvec([0.01, -0.02, 0.3]).as_matrix()
+    pose = Pose(R, np.array([0.0, 0.0, 1e-4]))
+
+    def plane(x):
+        return x[..., 2]
+
+    at, ok = close_points(plane, pose, pts, 5e-3, 1e-12)
+    assert ok
+    assert max(abs(float(plane(at.apply(x)))) for x in pts) <= 1e-12
+    assert np.allclose(at.R @ at.R.T, np.eye(3), atol=1e-12)
+    _, ok = close_points(lambda x: np.abs(x[..., 2]) + 1e-3, pose, pts, 5e-3, 1e-12)
+    assert not ok
+
+
 @pytest.mark.slow
 def test_a_jump_of_the_rolled_path_is_a_three_point_state():
     """A bolt-segment start whose pivot jumps 0.7 mm along its valley: before, the close on

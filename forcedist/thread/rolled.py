@@ -133,6 +133,7 @@ def _rolling_search(
             if isinstance(out, StartAnalysis):
                 return out
             pose, pivots, seed_turn = out
+            merges = count[0]  # (one count: the line turn's merges and restarts included)
             continue
         seed_turn = False
         sense = axis
@@ -414,14 +415,14 @@ def _line_step(
 
 
 def _kinked(res: StartAnalysis, turn: Turn) -> StartAnalysis:
-    """The note of a quasi-stable end before a jump of the rolled path, saying so.
+    """The note of a quasi-stable end at a kink of the rolled path, saying so.
 
     ``turn.end == "kink"``: the force view's disagreement gets its reason (§33).
     """
     if turn.end == "kink" and res.state == "quasi_stable_two_point" and not res.agree:
         why = (
-            "the rolled path jumps here (a kink minimum of the centre of mass's height, "
-            "no equilibrium about the contact axis)"
+            "the load's moment about the contact axis changes sign here without vanishing "
+            "(a kink minimum of the centre of mass's height, no equilibrium about the axis)"
         )
         res.note = f"{why}; {res.note}" if res.note else why
     return res

@@ -350,8 +350,8 @@ class Rolling(Valleys):
 
         ``moment_of(pose, pivots, centre, axis)``: the load's moment about the rolled axis, in
         the turn's sense, over the load's size and the contacts' distance (a lever ratio).
-        When given it is the stop rule: the rotation ends ``"stop"`` (``"kink"`` before a
-        jump of the rolled path) where it changes sign (bisected until it is at most
+        When given it is the stop rule: the rotation ends ``"stop"`` (``"kink"`` where the
+        sign changes without a zero) where it changes sign (bisected until it is at most
         :data:`STOP_LEVER` or the increment :data:`ANGLE_TOL`), so a two-point end is an
         equilibrium about its own contact axis, with the moment restoring beyond it. Where
         the sign changes because a pivot jumped to another low point of its valley, both
@@ -472,7 +472,8 @@ class Rolling(Valleys):
             ``jump``: the sign changed with no zero between two states ``ANGLE_TOL`` apart
             because a pivot jumped to another low point of its valley (more than
             :data:`JUMP` ``· P`` on the bolt): the turn ends ``"jump"`` where that point
-            touches (:func:`jumped`), or the stop stands before the jump (a kink).  A
+            touches (:func:`jumped`).  Any other sign change without a zero is a kink: the
+            stop stands before it, and the turn ends ``"kink"``.  A
             turn ``"axis"``: the two states' axes are within 60° of opposite (the sense
             kept from the increment's start is arbitrary where the axis turned about 90°
             within it), so the sign is the axis's, not the load's.  ``None``: a bisection
@@ -503,30 +504,36 @@ class Rolling(Valleys):
             j = int(np.argmax(moves))
             if moves[j] > JUMP * geo.pitch:
                 found = jumped(lo, lo_t, hi_t[0].inverse(hi_t[1][j]))
-                if found is not None:
+                if found is None or isinstance(found, Turn):
                     return found
-                kink[0] = True  # the rolled path jumped: the stop stands before it
+                lo, lo_t, end = found
+                if end is not None:
+                    return lo, lo_t, end
+            kink[0] = True  # no zero: the stop stands at a kink before it
             return lo, lo_t, None
 
         def jumped(lo: float, lo_t: tuple, xb: np.ndarray) -> tuple | Turn | None:
-            """The jump's state, the bolt point ``xb`` (bolt frame) of the pivot's new place.
+            """The jump's end, the bolt point ``xb`` (bolt frame) of the pivot's new place.
 
             At the state ``lo_t`` before the jump the new place's gap is within ``δ`` and
             ``-DEPTH_TOL · P``: both places touch there (the new one open by at most ``δ``, as
             a line's ends may be).  If it already overlaps, it met the nut earlier, inside
             the pivot's valley where the contact test does not look: the angle where its
             gap crosses zero is bisected (to ``DEPTH_TOL · P`` or ``ANGLE_TOL``), and the
-            state there is the jump's.  That pose is closed on the pivots and the new place
-            (:func:`~.contact.close_points`); the closed pose, or else the pose as it was,
-            is the jump's end if no test point and no span between the places
-            (:meth:`span_min`) overlaps beyond ``DEPTH_TOL · P``.  ``None``: neither is (or
-            the new place is farther than ``δ``): a kink; a failed turn: the new place
-            overlaps at the increment's start too.
+            state there, the last where it is clear, stands for ``lo_t``.  That pose is
+            closed on the pivots and the new place (:func:`~.contact.close_points`); the
+            closed pose, or else the pose as it was, is the jump's end if no test point and
+            no span between the places (:meth:`span_min`) overlaps beyond
+            ``DEPTH_TOL · P``.  Returns ``(angle, state, jump turn)``, or ``(angle, state,
+            None)``: a kink at that state (neither pose is clean, or the new place is
+            farther than ``δ``); ``None``: a bisection state would not roll (the increment
+            is to be halved); a failed turn: the new place overlaps at the increment's
+            start too.
             """
             tol = DEPTH_TOL * geo.pitch
             g_lo = float(geo.nut_gap(lo_t[0].apply(xb)))
             if g_lo > DISTINCT:
-                return None
+                return lo, lo_t, None
             if g_lo < -tol:
                 if float(geo.nut_gap(state[0].apply(xb))) < -tol:
                     why = "a low point of a pivot's valley overlaps the nut before the jump"
@@ -557,7 +564,7 @@ class Rolling(Valleys):
                     piv = [at.apply(x) for x in held]
                     poses.append(at)
                     return lo, lo_t, Turn(phi + lo, at, piv[:-1], piv[-1], "jump", poses)
-            return None
+            return lo, lo_t, None  # a kink, at the last state where the new place is clear
 
         cap = math.inf  # the increment after a bisection state that would not roll
         kink = [False]  # the stop stands before a jump of the rolled path

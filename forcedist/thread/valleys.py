@@ -227,9 +227,9 @@ class Valleys(ThreadQueries):
         """Bolt parameters ``(θ, z)`` [rad, m] of the spans between every two ``points``.
 
         Each pair (bolt frame) is joined by a straight line in ``(θ, z)``, one row of
-        :data:`SPAN_SAMPLES` samples per pair.  Of the angle's turns ``Δθ + 2πk`` (``k`` in
-        -1, 0, 1) the one nearest the helix's ``Δz / (dz/dθ)`` is taken, so two points of
-        one crest or flank line are joined along it, the long way round if need be.
+        :data:`SPAN_SAMPLES` samples per pair.  Of the angle's turns ``Δθ + 2πk`` the one
+        nearest the helix's ``Δz / (dz/dθ)`` is taken, so two points of one crest or flank
+        line are joined along it, the long way round if need be.
         """
         geo = self.geo
         xb = np.array(points, dtype=float)
@@ -237,10 +237,8 @@ class Valleys(ThreadQueries):
         i, k = np.triu_indices(len(points), 1)
         t = np.linspace(0.0, 1.0, SPAN_SAMPLES)[None, :]
         slope = geo.hand * geo.lead / (2 * math.pi)  # dz/dθ along the helix
-        turns = (q[k, 0] - q[i, 0] + math.pi) % (2 * math.pi) - math.pi
-        turns = turns[:, None] + 2 * math.pi * np.array([-1.0, 0.0, 1.0])[None, :]
-        along = np.abs(slope * turns - (q[k, 1] - q[i, 1])[:, None])
-        dth = turns[np.arange(len(i)), np.argmin(along, axis=1)]
+        dth = (q[k, 0] - q[i, 0] + math.pi) % (2 * math.pi) - math.pi
+        dth = dth + 2 * math.pi * np.round(((q[k, 1] - q[i, 1]) / slope - dth) / (2 * math.pi))
         th = q[i, 0][:, None] + t * dth[:, None]
         z = q[i, 1][:, None] + t * (q[k, 1] - q[i, 1])[:, None]
         return th, z
