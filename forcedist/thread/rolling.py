@@ -509,6 +509,7 @@ class Rolling(Valleys):
                 lo, lo_t, end = found
                 if end is not None:
                     return lo, lo_t, end
+                kink[1] = hi_t[0].inverse(hi_t[1][j])
             kink[0] = True  # no zero: the stop stands at a kink before it
             return lo, lo_t, None
 
@@ -516,24 +517,25 @@ class Rolling(Valleys):
             """The jump's end, the bolt point ``xb`` (bolt frame) of the pivot's new place.
 
             At the state ``lo_t`` before the jump the new place's gap is within ``δ`` and
-            ``-DEPTH_TOL · P``: both places touch there (the new one open by at most ``δ``, as
-            a line's ends may be).  If it already overlaps, it met the nut earlier, inside
-            the pivot's valley where the contact test does not look: the angle where its
-            gap crosses zero is bisected (to ``DEPTH_TOL · P`` or ``ANGLE_TOL``), and the
-            state there, the last where it is clear, stands for ``lo_t``.  That pose is
-            closed on the pivots and the new place (:func:`~.contact.close_points`); the
-            closed pose, or else the pose as it was, is the jump's end if no test point and
-            no span between the places (:meth:`span_min`) overlaps beyond
-            ``DEPTH_TOL · P``.  Returns ``(angle, state, jump turn)``, or ``(angle, state,
-            None)``: a kink at that state (neither pose is clean, or the new place is
-            farther than ``δ``); ``None``: a bisection state would not roll (the increment
-            is to be halved); a failed turn: the new place overlaps at the increment's
-            start too.
+            ``-DEPTH_TOL · P``: both places touch there (the new one open by at most ``δ``,
+            as a line's ends may be). If it already overlaps, it met the nut earlier, inside
+            the pivot's valley where the contact test does not look: the angle where its gap
+            crosses zero is bisected (to ``DEPTH_TOL · P`` or ``ANGLE_TOL``), and the state
+            there, the last where it is clear, stands for ``lo_t``. That pose is closed on
+            the pivots and the new place (:func:`~.contact.close_points`); the closed pose,
+            or else the pose as it was, is the jump's end if no test point and no span
+            between the places (:meth:`span_min`) overlaps beyond ``DEPTH_TOL · P``. Returns
+            ``(angle, state, jump turn)``, or ``(lo, lo_t, None)``: a kink before the jump
+            (neither pose is clean, or the new place is farther than ``δ``; the main loop
+            refuses a kink whose new place overlaps); ``None``: a bisection state would not
+            roll (the increment is to be halved); a failed turn: the new place overlaps at
+            the increment's start too.
             """
             tol = DEPTH_TOL * geo.pitch
+            before = (lo, lo_t, None)  # a kink: the stop before the jump
             g_lo = float(geo.nut_gap(lo_t[0].apply(xb)))
             if g_lo > DISTINCT:
-                return lo, lo_t, None
+                return before
             if g_lo < -tol:
                 if float(geo.nut_gap(state[0].apply(xb))) < -tol:
                     why = "a low point of a pivot's valley overlaps the nut before the jump"
@@ -564,10 +566,10 @@ class Rolling(Valleys):
                     piv = [at.apply(x) for x in held]
                     poses.append(at)
                     return lo, lo_t, Turn(phi + lo, at, piv[:-1], piv[-1], "jump", poses)
-            return lo, lo_t, None  # a kink, at the last state where the new place is clear
+            return before
 
         cap = math.inf  # the increment after a bisection state that would not roll
-        kink = [False]  # the stop stands before a jump of the rolled path
+        kink: list = [False, None]  # a kink stop, and the rejected jump's new place (bolt)
         while phi < limit - 1e-15:
             step = min(max(0.5 * g / reach, coarse), limit - phi, cap)
             stop = math.inf if stop_of is None else stop_of(state[0], state[2], state[3])
@@ -622,5 +624,10 @@ class Rolling(Valleys):
             state, phi, g, cap = trial, phi + step, g_t, math.inf
             poses.append(state[0])
             if ending:
-                return end_turn(phi, *settle(state), None, "kink" if kink[0] else "stop")
+                at, piv = settle(state)
+                xb = kink[1]
+                if xb is not None and float(geo.nut_gap(at.apply(xb))) < -DEPTH_TOL * geo.pitch:
+                    why = "the stop before a pivot's jump overlaps the nut at the new place"
+                    return Turn(phi, at, piv, None, "failed", poses, why)
+                return end_turn(phi, at, piv, None, "kink" if kink[0] else "stop")
         return end_turn(phi, *settle(state), None, "limit")
