@@ -126,13 +126,13 @@ class Turn:
         ``"contact"``, ``"jump"`` (a pivot jumped to another low point of its valley:
         ``point`` is that point, both touch), ``"stop"`` (the stop angle: where the load's
         moment about the rolled axis vanishes, or the centre of mass's lowest point),
-        ``"kink"`` (the stop before a jump of the rolled path, where the load's moment about
-        the axis changes sign without vanishing), ``"axis"`` (the rolled axis's sense flipped
-        within ``ANGLE_TOL``, so the moment's sign change is the axis's: the search goes on
-        about the pivots with a new axis), ``"limit"``, ``"merged"`` (two pivots
-        rolled into one valley, also in the smallest increment: ``pivots`` are the distinct
-        ones left, every contact found included, and the search goes on about them) or
-        ``"failed"`` (the pivots could not be kept in contact within :data:`ROLL_TOL`:
+        ``"kink"`` (the stop where the load's moment about the axis changes sign without
+        vanishing, such as before a jump of the rolled path), ``"axis"`` (the rolled axis's
+        sense flipped within ``ANGLE_TOL``, so the moment's sign change is the axis's: the
+        search goes on about the pivots with a new axis), ``"limit"``, ``"merged"`` (two
+        pivots rolled into one valley, also in the smallest increment: ``pivots`` are the
+        distinct ones left, every contact found included, and the search goes on about them)
+        or ``"failed"`` (the pivots could not be kept in contact within :data:`ROLL_TOL`:
         ``pose`` is the last pose that kept them, not a state).
     poses
         The poses passed.

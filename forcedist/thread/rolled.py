@@ -27,7 +27,7 @@ from .states import (
     level_state,
     load_lever,
 )
-from .valleys import LINE_VALLEY
+from .valleys import LINE_VALLEY, _depth_b
 
 
 def rolling_steps(
@@ -289,8 +289,7 @@ def _kept_end(searcher: Searcher, pose: Pose, x: np.ndarray) -> ThreadContact:
     creases' common normal), docs/design.md §33.
     """
     c = refine(searcher.geo, pose, x)
-    _, scale = _gradient(searcher.geo.nut_gap, x)
-    depth = -float(searcher.geo.nut_gap(x)) / max(scale, 1e-300)
+    depth = -_depth_b(searcher.geo, x, float(searcher.geo.nut_gap(x)))
     return ThreadContact(x, c.normal, "line", c.bolt_feature, c.nut_feature, depth, x, c.normal)
 
 

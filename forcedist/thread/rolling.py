@@ -503,13 +503,14 @@ class Rolling(Valleys):
             ]
             j = int(np.argmax(moves))
             if moves[j] > JUMP * geo.pitch:
-                found = jumped(lo, lo_t, hi_t[0].inverse(hi_t[1][j]))
+                xb = hi_t[0].inverse(hi_t[1][j])  # the pivot's new place (bolt frame)
+                found = jumped(lo, lo_t, xb)
                 if found is None or isinstance(found, Turn):
                     return found
                 lo, lo_t, end = found
                 if end is not None:
                     return lo, lo_t, end
-                kink[1] = hi_t[0].inverse(hi_t[1][j])
+                kink[1] = xb
             kink[0] = True  # no zero: the stop stands at a kink before it
             return lo, lo_t, None
 
