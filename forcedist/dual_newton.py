@@ -197,6 +197,21 @@ class DualNewton:
         Gd = np.asarray(G.toarray() if hasattr(G, "toarray") else G, dtype=float)
         return cls(Gd, c, mu)
 
+    def projects_inside(self, lam: np.ndarray) -> bool:
+        """Whether every atom's ``v_k(λ)`` lies in its cone, ``||v_t|| <= mu v_n``.
+
+        There ``φ`` is the quadratic ``λ·w - λᵀ G W⁻¹ Gᵀ λ / 4`` near ``λ``, so the Newton
+        step from ``λ`` (:meth:`solve_one`'s first, without its regularisation) lands on
+        ``2 (G W⁻¹ Gᵀ)⁻¹ w`` and ``x`` on the weighted least-norm point (docs/design.md §30.7).
+        """
+        if self.m > ONE_ATOMS:
+            V = (self.Gv @ np.asarray(lam, dtype=float)).reshape(3, self.m)
+            return bool(np.all(np.hypot(V[0], V[1]) <= self.mu[:, 0] * V[2]))
+        one = _one_of(self)
+        v = iter(one.Gva.dot(lam).tolist())
+        hypot = math.hypot  # (_one_at's test; NaN is outside)
+        return all(hypot(t1, t2) <= mu * n for mu, t1, t2, n in zip(one.mu, v, v, v, strict=False))
+
     def solve_one(self, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
         """One load, few numpy calls per iteration: the certified answer or ``None``.
 
@@ -608,6 +623,14 @@ class _One:
         self.h_inside: np.ndarray | None = None
 
 
+def _one_of(dn: DualNewton) -> _One:
+    """``dn``'s :class:`_One` (made on first use; :meth:`DualNewton.with_mu` drops it)."""
+    one = dn.__dict__.get("_one")
+    if one is None:
+        one = dn.__dict__["_one"] = _One(dn)
+    return one
+
+
 _EYE = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
 _ZERO3 = (0.0, 0.0, 0.0)
 _ZERO6 = (0.0,) * 6
@@ -691,9 +714,7 @@ _DGESV: list[Any] = [None]
 
 def solve_one(dn: DualNewton, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
     """:meth:`DualNewton.solve_one` (see there)."""
-    one = dn.__dict__.get("_one")
-    if one is None:
-        one = dn.__dict__["_one"] = _One(dn)
+    one = _one_of(dn)
     posv = _DPOSV[0]
     if posv is None:
         posv = _DPOSV[0] = _dposv()

@@ -192,7 +192,11 @@ class Distributor:
             and plain
             and self._program is not None
         ):
-            self._polisher = NewtonKernel.of(self.layout, None, name)
+            polisher = NewtonKernel.of(self.layout, None, name)
+            # no closed form tried first (the fast path off): the polish's inside step
+            self._polisher = (
+                None if polisher is None else polisher.with_inside_step(self.layout, self._program)
+            )
         if self._persistent is not None:
             self._persistent.loosen(self._start if self._polisher is not None else None)
         # a new load alone changes only the equilibrium rows of the kept program's b (a

@@ -1215,6 +1215,9 @@ class NewtonKernel:
     ----------
     last_lam, last_w
         The multipliers and load of the last certified answer (the warm start).
+    inside
+        The polish's inside step (:meth:`with_inside_step`): the closed form's kernel of the
+        layout, or ``None``.
     """
 
     def __init__(
@@ -1231,6 +1234,7 @@ class NewtonKernel:
         self.last_w: np.ndarray | None = None
         self.template = solution_template(layout, objective, NEWTON_LABEL, NEWTON_MESSAGE)
         self._labels: dict[str, str] = {}  # backend label -> the polished Solution's solver
+        self.inside: ClosedFormKernel | None = None
 
     @classmethod
     def of(cls, layout: Layout, least: LeastNorm | None, objective: str) -> NewtonKernel | None:
@@ -1246,6 +1250,20 @@ class NewtonKernel:
         if newton is None:
             return None
         return cls(layout, newton, least, objective)
+
+    def with_inside_step(self, layout: Layout, program: ConicProgram) -> NewtonKernel:
+        """Give the polish its inside step on ``program`` (``layout``'s ``min_norm``); ``self``.
+
+        Where the solver's multipliers put every atom inside its cone, :meth:`polish_from`
+        takes the Newton step there in closed form: the weighted least-norm point, verified
+        by :class:`ClosedFormKernel` (docs/design.md §30.7).  For a polish whose load the
+        closed form has not already refused (the fast path off).
+        """
+        least = LeastNorm.of(layout)
+        check = ConeCheck(program, program.rows["equilibrium"])
+        x_ref = np.zeros(layout.nx)
+        self.inside = ClosedFormKernel(layout, least, check, x_ref, "min_norm")
+        return self
 
     def start(self, w: np.ndarray) -> np.ndarray:
         """The starting multipliers for load ``w`` (6,): warm where the load moved little."""
@@ -1289,6 +1307,11 @@ class NewtonKernel:
         if label is None:
             label = self._labels[name] = f"{name} + {POLISH_LABEL}"
         used = None if backend.last_settings is None else dict(backend.last_settings)
+        inside = self.inside
+        if inside is not None and self.newton.projects_inside(lam0):
+            sol = inside.solve(layout)  # (the Newton step from lam0, in closed form)
+            if sol is not None:
+                return _inside_polished(sol, label, solver_time, used)
         return self.solve(layout, lam0, label, solver_time, used)
 
     def solve(
@@ -1343,6 +1366,28 @@ class NewtonKernel:
         sd["_fill"] = functools.partial(_fill, layout, x, False, adm is None, None)
         sd["solve_time_s"] = time.perf_counter() - start + solver_time
         return sol
+
+
+def _inside_polished(
+    sol: Solution, label: str, solver_time: float, settings: dict[str, Any] | None
+) -> Solution:
+    """A closed-form Solution relabelled as the polish's inside step (docs/design.md §30.7).
+
+    Its point lies inside every cone, so every cone multiplier ``z_k`` is zero and the
+    complementarity is zero by construction; the equilibrium duals are ``Y w`` (filled on
+    first access, as the closed form's).
+    """
+    d = sol.__dict__
+    info = d["info"]
+    info["solves"] = 1
+    info["newton_iterations"] = 1
+    info["complementarity"] = 0.0
+    if settings is not None:
+        info["solver_settings"] = settings
+    d["solver"] = label
+    d["message"] = POLISH_MESSAGE
+    d["solve_time_s"] = float(d["solve_time_s"]) + solver_time
+    return sol
 
 
 def after_refusal(sol: Solution, refused: bool, elapsed: float) -> Solution:
