@@ -177,3 +177,44 @@ def test_projects_inside_routes_agree_with_the_definition(kind, monkeypatch):
     # three floor contacts inside together (its floor's moment rows cancel over the ring)
     assert any(results) == (kind != "apex")
     assert not dn.projects_inside(np.full(6, np.nan))
+
+
+def test_the_route_agreement_strategy_reaches_the_inside_step():
+    """The loads of ``test_newton_polish.test_polished_answers_equal_the_active_set_route``
+    (which compares this polish with the active-set route at every scale) take the inside
+    step on some stances, and Newton on others.
+    """
+    from test_dual_newton import _loads
+
+    steps = iterated = 0
+    for kind in ("ring", "two", "colinear"):
+        for seed in range(4):
+            base = _stance(kind, 0.6, seed)
+            d = fd.Distributor(base, fast_path=False)
+            calls = _spy(_inside(d), "solve")
+            for w in _loads(base, 0.6, 1.0, seed):
+                got = d.solve(wrench=w)
+                if got.solver == POLISHED:
+                    iterated += got.info["complementarity"] != 0.0
+            steps += len(calls)
+    assert steps > 0 and iterated > 0
+
+
+def test_moved_contacts_move_the_inside_step():
+    """After ``positions=``/``normals=`` the inside step is the moved layout's closed form:
+    the answer is a fresh Distributor's (fast path on) on the moved problem, bit for bit.
+    """
+    p = fd.load_problem(QUAD)
+    d = fd.Distributor(p, fast_path=False)
+    w = _push(p, 0.05, 2.0)
+    d.solve(wrench=w)
+    pos = np.array([c.position for c in p.contacts]) * np.array([1.3, 0.8, 1.0])
+    nrm = np.array([c.normal for c in p.contacts]) + np.array([0.05, -0.03, 0.0])
+    calls = _spy(_inside(d), "solve")  # (the old kernel: replaced by the move)
+    got = d.solve(wrench=w, positions=pos, normals=nrm)
+    assert not calls and d._polisher is not None and d._polisher.inside is not None
+    fresh = fd.Distributor(d.problem)
+    want = fresh.solve(wrench=w)
+    assert fresh.last_route == "closed-form" and got.solver == POLISHED
+    assert got.info["newton_iterations"] == 1 and got.x is not None and want.x is not None
+    np.testing.assert_array_equal(got.x, want.x)
