@@ -159,9 +159,10 @@ class DualNewton:
         """
         other = DualNewton.__new__(DualNewton)
         other.__dict__.update(self.__dict__)
-        other.__dict__.pop("_one", None)  # solve_one's per-atom lists hold mu: rebuilt
         other.mu = np.asarray(mu, dtype=float).reshape(-1, 1)
         other.k1 = 1.0 / (1.0 + other.mu**2)
+        # solve_one's per-atom lists hold mu: the rest of them is shared, made once here
+        other.__dict__["_one"] = _one_of(self).with_mu(other)
         return other
 
     @classmethod
@@ -621,6 +622,18 @@ class _One:
         # H + floor I with every atom inside (J = I each, no Levenberg-Marquardt term): the
         # same J, so the same product whatever the load; made on first use
         self.h_inside: np.ndarray | None = None
+
+    def with_mu(self, dn: DualNewton) -> _One:
+        """The lists of ``dn``, which is this one's method with other ``mu`` (``with_mu``).
+
+        ``G``, the weights and the Hessian's products do not depend on ``mu``: shared.
+        """
+        other = _One.__new__(_One)
+        other.__dict__.update(self.__dict__)
+        other.mu = dn.mu[:, 0].tolist()
+        other.k1 = dn.k1[:, 0].tolist()
+        other.atoms = list(zip(other.mu, other.k1, self.c, [u * u for u in other.mu], strict=True))
+        return other
 
 
 def _one_of(dn: DualNewton) -> _One:

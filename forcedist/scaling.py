@@ -120,9 +120,11 @@ class _Entries:
         """
         C = _csc(M)
         key = (C.shape, C.indices.shape[0], symmetric)
+        ind, ptr = C.indices, C.indptr
         for kept in _PATTERNS.get(key, ()):
-            if np.array_equal(kept[0], C.indices) and np.array_equal(kept[1], C.indptr):
-                return dataclasses.replace(kept[2], values=np.abs(C.data)[kept[3]])
+            # (the key fixes both arrays' lengths: compared entry for entry)
+            if bool((kept[0] == ind).all()) and bool((kept[1] == ptr).all()):
+                return kept[2].with_values(np.abs(C.data)[kept[3]])
         cols = np.repeat(np.arange(C.shape[1]), np.diff(C.indptr))
         rows = C.indices.astype(np.int64)
         take = np.arange(C.data.shape[0])
@@ -144,6 +146,12 @@ class _Entries:
     def of_symmetric(cls, U: sp.spmatrix) -> _Entries:
         """Both triangles of the symmetric matrix whose upper triangle is ``U``."""
         return cls.of(U, symmetric=True)
+
+    def with_values(self, values: np.ndarray) -> _Entries:
+        """The same pattern and groupings with other ``values`` (as ``dataclasses.replace``)."""
+        other = _Entries.__new__(_Entries)  # (replace re-runs __init__: slower)
+        object.__setattr__(other, "__dict__", {**self.__dict__, "values": values})
+        return other
 
     @classmethod
     def _make(cls, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> _Entries:
@@ -223,7 +231,9 @@ class Scaling:
             r = A.row_max(a, m)
             if m:
                 r = np.repeat(np.maximum.reduceat(r, starts), sizes)
-            c = np.maximum(A.col_max(a, nv), P.col_max(P.values * D[P.rows] * D[P.cols], nv))
+            c = A.col_max(a, nv)  # (>= 0; with P's column maxima where P stores entries)
+            if P.values.size:
+                c = np.maximum(c, P.col_max(P.values * D[P.rows] * D[P.cols], nv))
             r[r <= 0] = 1.0
             c[c <= 0] = 1.0
             E = np.minimum(np.maximum(E / np.sqrt(r), lo), hi)
@@ -232,7 +242,7 @@ class Scaling:
         beta = scaling._beta(program.b, program.scale)
         p_top = float((P.values * D[P.rows] * D[P.cols]).max()) * beta**2 if P.values.size else 0.0
         cost = _cost(p_top, beta * D * program.q)
-        return dataclasses.replace(scaling, beta=beta, cost=cost)
+        return scaling._with(beta, cost)
 
     @classmethod
     def uniform(cls, program: ConicProgram) -> Scaling:
@@ -317,19 +327,26 @@ class Scaling:
             cost = self.cost * self.beta**2 / beta**2
         else:
             cost = _cost(0.0, beta * self.col * program.q)
+        return self._with(beta, cost)
+
+    def _with(self, beta: float, cost: float) -> Scaling:
+        """A copy with another ``β`` and ``c`` (sharing the kept :meth:`_zero_terms`)."""
         other = Scaling.__new__(Scaling)  # (dataclasses.replace re-runs __init__: slower)
         object.__setattr__(other, "__dict__", {**self.__dict__, "beta": beta, "cost": cost})
         return other
 
     # ----- data ----------------------------------------------------------------------
-    def a_factors(self, A: sp.csc_matrix) -> np.ndarray:
-        """Multiplier of each stored nonzero of ``A`` (its CSC order)."""
-        cols = np.repeat(np.arange(A.shape[1]), np.diff(A.indptr))
+    def a_factors(self, A: sp.csc_matrix, cols: np.ndarray | None = None) -> np.ndarray:
+        """Multiplier of each stored nonzero of ``A`` (its CSC order).
+
+        ``cols``: each nonzero's column (:func:`entry_columns`), when the caller keeps it.
+        """
+        cols = entry_columns(A) if cols is None else cols
         return self.row[A.indices] * self.col[cols]
 
-    def p_factors(self, P: sp.csc_matrix) -> np.ndarray:
-        """Multiplier of each stored nonzero of ``P`` (its CSC order)."""
-        cols = np.repeat(np.arange(P.shape[1]), np.diff(P.indptr))
+    def p_factors(self, P: sp.csc_matrix, cols: np.ndarray | None = None) -> np.ndarray:
+        """Multiplier of each stored nonzero of ``P`` (its CSC order; ``cols`` as above)."""
+        cols = entry_columns(P) if cols is None else cols
         return self.cost * self.beta**2 * self.col[P.indices] * self.col[cols]
 
     def b(self, b: np.ndarray) -> np.ndarray:
@@ -369,6 +386,11 @@ class Scaling:
         out = type(raw).__new__(type(raw))  # a copy with the three fields replaced
         out.__dict__ = {**raw.__dict__, "x": x, "z": z, "objective": obj}
         return out
+
+
+def entry_columns(M: sp.csc_matrix) -> np.ndarray:
+    """The column of each stored nonzero of the CSC matrix ``M`` (its pattern alone)."""
+    return np.repeat(np.arange(M.shape[1]), np.diff(M.indptr))
 
 
 def _csc(M: sp.spmatrix) -> sp.csc_matrix:

@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from ..conic import ConicProgram
 from ..errors import UnsupportedProblemError
 from ..polish import objective, polish
-from ..scaling import Scaling
+from ..scaling import Scaling, entry_columns
 from .settings import solver_options
 
 
@@ -397,9 +397,11 @@ class ScaledPersistent(PersistentSolver):
         self.program = program
         self._scaling = Scaling.of(program)
         self._inner = self._backend._persistent(self._scaling.apply(program))
-        self._afac = self._scaling.a_factors(program.A)
+        # each nonzero's column: the patterns of A and P are fixed until the next reset
+        self._a_cols, self._p_cols = entry_columns(program.A), entry_columns(program.P)
+        self._afac = self._scaling.a_factors(program.A, self._a_cols)
         sc = self._scaling
-        self._dd = sc.p_factors(program.P) / (sc.cost * sc.beta**2)  # D_i D_j per nonzero
+        self._dd = sc.p_factors(program.P, self._p_cols) / (sc.cost * sc.beta**2)  # D_i D_j
         self._q_zero = not program.q.any()  # (a zero q scales to zero: never re-sent)
         self._quadratic = bool(program.P.nnz)  # (with_rhs: unchanged by new values)
         self._row_of: tuple | None = None  # (E, rows, E[rows] as floats) of multipliers
@@ -469,8 +471,8 @@ class ScaledPersistent(PersistentSolver):
             and not (np.array_equal(sc.col, old.col) and np.array_equal(sc.row, old.row))
         )
         if refactored:
-            self._afac = sc.a_factors(self.program.A)
-            self._dd = sc.p_factors(self.program.P) / (sc.cost * sc.beta**2)
+            self._afac = sc.a_factors(self.program.A, self._a_cols)
+            self._dd = sc.p_factors(self.program.P, self._p_cols) / (sc.cost * sc.beta**2)
         kwargs: dict[str, np.ndarray] = {}
         if A is not None or refactored:
             kwargs["A"] = np.asarray(self.program.A.data, dtype=float) * self._afac
