@@ -1215,9 +1215,6 @@ class NewtonKernel:
     ----------
     last_lam, last_w
         The multipliers and load of the last certified answer (the warm start).
-    inside
-        The polish's inside step (:meth:`with_inside_step`): the closed form's kernel of the
-        layout, or ``None``.
     """
 
     def __init__(
@@ -1234,7 +1231,8 @@ class NewtonKernel:
         self.last_w: np.ndarray | None = None
         self.template = solution_template(layout, objective, NEWTON_LABEL, NEWTON_MESSAGE)
         self._labels: dict[str, str] = {}  # backend label -> the polished Solution's solver
-        self.inside: ClosedFormKernel | None = None
+        self._inside_of: tuple[Layout, ConicProgram] | None = None  # (with_inside_step)
+        self._inside: ClosedFormKernel | None = None
 
     @classmethod
     def of(cls, layout: Layout, least: LeastNorm | None, objective: str) -> NewtonKernel | None:
@@ -1257,13 +1255,22 @@ class NewtonKernel:
         Where the solver's multipliers put every atom inside its cone, :meth:`polish_from`
         takes the Newton step there in closed form: the weighted least-norm point, verified
         by :class:`ClosedFormKernel` (docs/design.md §30.7).  For a polish whose load the
-        closed form has not already refused (the fast path off).
+        closed form has not already refused (the fast path off).  Its kernel is made on
+        first use (:attr:`inside`).
         """
-        least = LeastNorm.of(layout)
-        check = ConeCheck(program, program.rows["equilibrium"])
-        x_ref = np.zeros(layout.nx)
-        self.inside = ClosedFormKernel(layout, least, check, x_ref, "min_norm")
+        self._inside_of, self._inside = (layout, program), None
         return self
+
+    @property
+    def inside(self) -> ClosedFormKernel | None:
+        """The inside step's closed-form kernel (made on first access), or ``None`` without it."""
+        if self._inside is None and self._inside_of is not None:
+            layout, program = self._inside_of
+            least = LeastNorm.of(layout)
+            check = ConeCheck(program, program.rows["equilibrium"])
+            x_ref = np.zeros(layout.nx)
+            self._inside = ClosedFormKernel(layout, least, check, x_ref, "min_norm")
+        return self._inside
 
     def start(self, w: np.ndarray) -> np.ndarray:
         """The starting multipliers for load ``w`` (6,): warm where the load moved little."""
@@ -1307,9 +1314,9 @@ class NewtonKernel:
         if label is None:
             label = self._labels[name] = f"{name} + {POLISH_LABEL}"
         used = None if backend.last_settings is None else dict(backend.last_settings)
-        inside = self.inside
-        if inside is not None and self.newton.projects_inside(lam0):
-            sol = inside.solve(layout)  # (the Newton step from lam0, in closed form)
+        if self._inside_of is not None and self.newton.projects_inside(lam0):
+            inside = self.inside
+            sol = None if inside is None else inside.solve(layout)  # (the step, in closed form)
             if sol is not None:
                 return _inside_polished(sol, label, solver_time, used)
         return self.solve(layout, lam0, label, solver_time, used)
