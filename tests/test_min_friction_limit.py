@@ -114,3 +114,34 @@ def test_newton_refuses_a_degenerate_start():
     assert found is not None
     assert found[0] == pytest.approx(sol.mu_required, rel=1e-12)
     assert math.isfinite(found[0])
+
+
+def test_a_diverging_limit_iteration_stays_quiet():
+    """A humanoid load whose limit-point Newton iteration overflows (it diverges): no
+    RuntimeWarning reaches the caller (with warnings as errors it would be a foreign
+    exception), the iterate is refused, and the answer still lies in the reference's
+    bisection bracket.
+    """
+    import warnings
+
+    from conftest import PROBLEMS
+
+    base = fd.load_problem(PROBLEMS / "humanoid_double_support.toml")
+    body = base.body
+    extra = np.array(
+        [-27.43339113, 37.41844394, -14.70069244, -0.86401337, -0.64217944, -0.37320736]
+    )
+    problem = base.replace(
+        body=fd.Body(
+            mass=body.mass, com=body.com, gravity=body.gravity, wrench=extra, point=body.point
+        )
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = fd.solve(problem, objective="min_friction")
+        again = fd.Distributor(problem, objective="min_friction").solve()
+    assert sol.status == again.status == "optimal"
+    st, lo, hi, _ = ref.Reference(ref.Geometry.of(problem)).min_friction()
+    assert st == "optimal"
+    for s in (sol, again):
+        assert lo * (1 - 1e-9) <= s.mu_required <= hi * (1 + 1e-9)

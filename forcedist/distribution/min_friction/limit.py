@@ -196,26 +196,11 @@ def _newton(
     y, lam = _multipliers(layout, A, active, z, mu0)
     if y is None:
         return None
-    mu, best = mu0, math.inf
-    for _ in range(MAX_NEWTON):
-        R, J = _system(layout, A, b, active, z, mu, y, lam)
-        res = float(np.abs(R).max())
-        if res <= NEWTON_TOL or (res <= ACCEPT_RESIDUAL and res >= 0.5 * best):
-            break  # converged, or stalled at rounding level
-        best = min(best, res)
-        try:
-            step = np.linalg.solve(J, -R)
-        except np.linalg.LinAlgError:
-            return None
-        if not np.all(np.isfinite(step)):
-            return None
-        z = z + step[:nx]
-        mu = mu + float(step[nx])
-        y = y + step[nx + 1 : nx + 1 + n_eq]
-        lam = lam + step[nx + 1 + n_eq :]
-    else:
+    with np.errstate(over="ignore", invalid="ignore"):  # (a diverging iterate: None below)
+        found = _iterate(layout, A, b, active, z, mu0, y, lam, nx, n_eq)
+    if found is None:
         return None
-    R, J = _system(layout, A, b, active, z, mu, y, lam)
+    z, mu, y, lam, R, J = found
     if (
         float(np.abs(R).max()) > ACCEPT_RESIDUAL
         or not mu > 0.0
@@ -234,6 +219,72 @@ def _newton(
         if c.value(layout.local(c.k, z), mu) < 0.0:
             return None
     return mu, z * sx
+
+
+def _iterate(
+    layout: Layout,
+    A: np.ndarray,
+    b: np.ndarray,
+    active: list[_Constraint],
+    z: np.ndarray,
+    mu: float,
+    y: np.ndarray,
+    lam: np.ndarray,
+    nx: int,
+    n_eq: int,
+) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`_newton`'s iteration from ``(z, mu, y, lam)``: the last point, ``R`` and ``J``.
+
+    ``None`` where it does not converge or diverges (its residual or Jacobian not finite).
+    """
+    best = math.inf
+    for _ in range(MAX_NEWTON):
+        found = _finite_system(layout, A, b, active, z, mu, y, lam)
+        if found is None:
+            return None
+        R, J = found
+        res = float(np.abs(R).max())
+        if res <= NEWTON_TOL or (res <= ACCEPT_RESIDUAL and res >= 0.5 * best):
+            break  # converged, or stalled at rounding level
+        best = min(best, res)
+        try:
+            step = np.linalg.solve(J, -R)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(step)):
+            return None
+        z = z + step[:nx]
+        mu = mu + float(step[nx])
+        y = y + step[nx + 1 : nx + 1 + n_eq]
+        lam = lam + step[nx + 1 + n_eq :]
+    else:
+        return None
+    found = _finite_system(layout, A, b, active, z, mu, y, lam)
+    return None if found is None else (z, mu, y, lam, *found)
+
+
+def _finite_system(
+    layout: Layout,
+    A: np.ndarray,
+    b: np.ndarray,
+    active: list[_Constraint],
+    z: np.ndarray,
+    mu: float,
+    y: np.ndarray,
+    lam: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`_system`, or ``None`` at a diverged iterate.
+
+    Diverged: a residual or Jacobian entry is not finite, or a Python float overflows in a
+    constraint's value.
+    """
+    try:
+        R, J = _system(layout, A, b, active, z, mu, y, lam)
+    except OverflowError:  # (float ** 2 of a diverged coordinate in _Constraint)
+        return None
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J))):
+        return None
+    return R, J
 
 
 def _in_dual(
