@@ -265,7 +265,7 @@ class Scaling:
         At least ``hint / max D`` where the program states its magnitude, so that variables of
         size ``hint`` reach the solver at size 1 or less.
         """
-        terms = self.__dict__.get("_zero_terms")
+        terms = self.__dict__.get("_zero_cache")  # (kept by _zero_terms)
         if (
             terms is None
             or terms[0] is not self.row
@@ -312,7 +312,7 @@ class Scaling:
         run = idx.size and int(idx[-1]) - int(idx[0]) + 1 == idx.size
         pick = slice(int(idx[0]), int(idx[-1]) + 1) if run else idx
         terms = (self.row, self.zero_rows, self.col, hint, floor, idx, rz, pick)
-        object.__setattr__(self, "_zero_terms", terms)
+        object.__setattr__(self, "_zero_cache", terms)  # (not the method's own name)
         return terms
 
     def with_rhs(self, program: ConicProgram, quadratic: bool | None = None) -> Scaling:

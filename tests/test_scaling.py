@@ -224,3 +224,18 @@ def test_kept_entry_orderings_equal_a_fresh_build():
         want = sc._Entries.of(N, symmetric)
         np.testing.assert_array_equal(got.rows, want.rows)
         np.testing.assert_array_equal(got.values, want.values)
+
+
+def test_copies_with_another_magnitude_hint_recompute_their_beta_terms():
+    """``Scaling.of`` and ``with_rhs`` copies share the kept ``β`` terms; a copy asked with
+    another program magnitude (``scale``) recomputes them: ``β`` as a fresh record's.
+    """
+    p = fd.load_problem(PROBLEMS / "quadruped_flat.toml")
+    prog = get_objective("min_norm").build(Layout(p), {})
+    sc = Scaling.of(prog)
+    for hint in (None, 1.0, 1e9, 3.0):
+        shifted = dataclasses.replace(prog, scale=hint)
+        copy = sc.with_rhs(shifted)
+        fresh = Scaling(sc.col, sc.row, 1.0, 1.0, sc.zero_rows)
+        assert copy.beta == fresh._beta(shifted.b, hint)
+        assert sc._beta(prog.b, hint) == fresh._beta(prog.b, hint)
