@@ -161,8 +161,11 @@ class DualNewton:
         other.__dict__.update(self.__dict__)
         other.mu = np.asarray(mu, dtype=float).reshape(-1, 1)
         other.k1 = 1.0 / (1.0 + other.mu**2)
-        # solve_one's per-atom lists hold mu: the rest of them is shared, made once here
-        other.__dict__["_one"] = _one_of(self).with_mu(other)
+        # solve_one's per-atom lists (small layouts) hold mu: the rest of them is shared
+        if self.m <= ONE_ATOMS:
+            other.__dict__["_one"] = _one_of(self).with_mu(other)
+        else:
+            other.__dict__.pop("_one", None)  # (solve_one runs the batched method)
         return other
 
     @classmethod
@@ -637,7 +640,7 @@ class _One:
 
 
 def _one_of(dn: DualNewton) -> _One:
-    """``dn``'s :class:`_One` (made on first use; :meth:`DualNewton.with_mu` drops it)."""
+    """``dn``'s :class:`_One`, made on first use (:meth:`DualNewton.with_mu` derives its own)."""
     one = dn.__dict__.get("_one")
     if one is None:
         one = dn.__dict__["_one"] = _One(dn)

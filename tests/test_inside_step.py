@@ -28,13 +28,14 @@ POLISHED = f"clarabel + {fsolver.POLISH_LABEL}"
 
 
 def _spy(obj: object, name: str) -> list:
-    """Count the calls of ``obj.name`` (an instance attribute shadows the method)."""
+    """Record the results of ``obj.name``'s calls (an instance attribute shadows the method)."""
     calls: list = []
     orig = getattr(obj, name)
 
     def wrapped(*args, **kwargs):
-        calls.append(args)
-        return orig(*args, **kwargs)
+        out = orig(*args, **kwargs)
+        calls.append(out)
+        return out
 
     setattr(obj, name, wrapped)
     return calls
@@ -65,7 +66,7 @@ def test_inside_loads_take_the_closed_form_step(load, length):
     for k, th in enumerate(np.linspace(0.0, 6.0, 6)):
         w = _push(p, 0.05, th)
         got, closed, want = off.solve(wrench=w), on.solve(wrench=w), act.solve(wrench=w)
-        assert len(calls) == k + 1  # the inside step, on every load
+        assert len(calls) == k + 1 and calls[-1] is got  # the inside step, on every load
         assert on.last_route == "closed-form" and off.last_route == "solver"
         assert got.status == "optimal" and got.solver == POLISHED
         assert got.message == fsolver.POLISH_MESSAGE
@@ -119,13 +120,24 @@ def test_loads_leaving_a_cone_never_take_the_step():
     assert not calls
 
 
-def test_the_step_is_only_the_polish_of_a_fast_path_off():
-    """With the fast path on, the closed form has already refused the polished load: the
-    polish keeps no inside step; nor does a layout the dual Newton method does not cover.
+def test_the_step_is_only_the_polish_of_a_loose_start_with_the_fast_path_off():
+    """With the fast path on, the closed form has already refused the polished load; with
+    a named solver or solver settings, the polish is of that solver's answer (Newton from
+    its multipliers, at its tolerances): no inside step.  Nor has a layout the dual Newton
+    method does not cover any polish of this kind.
     """
     p = fd.load_problem(QUAD)
     on = fd.Distributor(p)
     assert on._polisher is not None and on._polisher.inside is None
+    w = _push(p, 0.05, 1.0)
+    for named in (
+        fd.Distributor(p, fast_path=False, solver="clarabel"),
+        fd.Distributor(p, fast_path=False, solver_options={"max_iter": 100}),
+    ):
+        assert named._polisher is not None and named._polisher.inside is None
+        got = named.solve(wrench=w)
+        assert got.status == "optimal" and got.solver == POLISHED
+        assert got.info["solver_settings"]["tol_gap_abs"] == 1e-10  # (not loosened)
     pyr = fd.Distributor(p.with_cone(fd.ConeSpec("pyramid", 8, "inner")), fast_path=False)
     assert pyr._polisher is None
 
@@ -191,12 +203,13 @@ def test_the_route_agreement_strategy_reaches_the_inside_step():
         for seed in range(4):
             base = _stance(kind, 0.6, seed)
             d = fd.Distributor(base, fast_path=False)
+            assert d._polisher is not None
             calls = _spy(_inside(d), "solve")
+            newton = _spy(d._polisher.newton, "solve_one")
             for w in _loads(base, 0.6, 1.0, seed):
-                got = d.solve(wrench=w)
-                if got.solver == POLISHED:
-                    iterated += got.info["complementarity"] != 0.0
-            steps += len(calls)
+                d.solve(wrench=w)
+            steps += sum(c is not None for c in calls)  # steps taken (not refused)
+            iterated += sum(r is not None for r in newton)  # loads Newton certified
     assert steps > 0 and iterated > 0
 
 
@@ -210,9 +223,12 @@ def test_moved_contacts_move_the_inside_step():
     d.solve(wrench=w)
     pos = np.array([c.position for c in p.contacts]) * np.array([1.3, 0.8, 1.0])
     nrm = np.array([c.normal for c in p.contacts]) + np.array([0.05, -0.03, 0.0])
+    old = d._polisher
+    assert old is not None and old._inside_of is not None
     calls = _spy(_inside(d), "solve")  # (the old kernel: replaced by the move)
     got = d.solve(wrench=w, positions=pos, normals=nrm)
-    assert not calls and d._polisher is not None and d._polisher.inside is not None
+    assert not calls and d._polisher is not None and d._polisher is not old
+    assert d._polisher._inside_of is not None and d._polisher._inside_of[0] is not old._inside_of[0]
     fresh = fd.Distributor(d.problem)
     want = fresh.solve(wrench=w)
     assert fresh.last_route == "closed-form" and got.solver == POLISHED

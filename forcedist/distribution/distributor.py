@@ -193,10 +193,12 @@ class Distributor:
             and self._program is not None
         ):
             polisher = NewtonKernel.of(self.layout, None, name)
-            # no closed form tried first (the fast path off): the polish's inside step
-            self._polisher = (
-                None if polisher is None else polisher.with_inside_step(self.layout, self._program)
-            )
+            # no closed form tried first (the fast path off), and the solver's start loose
+            # (default settings: a named solver or settings ask for that solver's answer,
+            # which Newton then polishes from its own multipliers): the inside step
+            if polisher is not None and self._start is not None:
+                polisher.with_inside_step(self.layout, self._program)
+            self._polisher = polisher
         if self._persistent is not None:
             self._persistent.loosen(self._start if self._polisher is not None else None)
         # a new load alone changes only the equilibrium rows of the kept program's b (a
