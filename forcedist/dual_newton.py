@@ -213,8 +213,11 @@ class DualNewton:
             return bool(np.all(np.hypot(V[0], V[1]) <= self.mu[:, 0] * V[2]))
         one = _one_of(self)
         v = iter(one.Gva.dot(lam).tolist())
-        hypot = math.hypot  # (_one_at's test; NaN is outside)
-        return all(hypot(t1, t2) <= mu * n for mu, t1, t2, n in zip(one.mu, v, v, v, strict=False))
+        hypot = math.hypot
+        for mu, t1, t2, n in zip(one.mu, v, v, v, strict=False):  # noqa: SIM110 (a loop: faster)
+            if not hypot(t1, t2) <= mu * n:  # (_one_at's test; NaN is outside)
+                return False
+        return True
 
     def solve_one(self, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
         """One load, few numpy calls per iteration: the certified answer or ``None``.
