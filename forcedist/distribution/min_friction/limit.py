@@ -16,7 +16,9 @@ its sign and every inactive cone, bound and row still holds.
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,7 +199,8 @@ def _newton(
     if y is None:
         return None
     with np.errstate(over="ignore", invalid="ignore"):  # (a diverging iterate: None below)
-        found = _iterate(layout, A, b, active, z, mu0, y, lam, nx, n_eq)
+        system = functools.partial(_system, layout, A, b, active)
+        found = _iterate(system, z, mu0, y, lam, nx, n_eq)
     if found is None:
         return None
     z, mu, y, lam, R, J = found
@@ -222,10 +225,7 @@ def _newton(
 
 
 def _iterate(
-    layout: Layout,
-    A: np.ndarray,
-    b: np.ndarray,
-    active: list[_Constraint],
+    system: Callable[..., tuple[np.ndarray, np.ndarray]],
     z: np.ndarray,
     mu: float,
     y: np.ndarray,
@@ -235,11 +235,12 @@ def _iterate(
 ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """:func:`_newton`'s iteration from ``(z, mu, y, lam)``: the last point, ``R`` and ``J``.
 
-    ``None`` where it does not converge or diverges (its residual or Jacobian not finite).
+    ``system(z, mu, y, lam)`` is :func:`_system` of the KKT system.  ``None`` where the
+    iteration does not converge or diverges (:func:`_finite`).
     """
     best = math.inf
     for _ in range(MAX_NEWTON):
-        found = _finite_system(layout, A, b, active, z, mu, y, lam)
+        found = _finite(system, z, mu, y, lam)
         if found is None:
             return None
         R, J = found
@@ -259,27 +260,24 @@ def _iterate(
         lam = lam + step[nx + 1 + n_eq :]
     else:
         return None
-    found = _finite_system(layout, A, b, active, z, mu, y, lam)
+    found = _finite(system, z, mu, y, lam)
     return None if found is None else (z, mu, y, lam, *found)
 
 
-def _finite_system(
-    layout: Layout,
-    A: np.ndarray,
-    b: np.ndarray,
-    active: list[_Constraint],
+def _finite(
+    system: Callable[..., tuple[np.ndarray, np.ndarray]],
     z: np.ndarray,
     mu: float,
     y: np.ndarray,
     lam: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """:func:`_system`, or ``None`` at a diverged iterate.
+    """``system(z, mu, y, lam)``, or ``None`` at a diverged iterate.
 
     Diverged: a residual or Jacobian entry is not finite, or a Python float overflows in a
     constraint's value.
     """
     try:
-        R, J = _system(layout, A, b, active, z, mu, y, lam)
+        R, J = system(z, mu, y, lam)
     except OverflowError:  # (float ** 2 of a diverged coordinate in _Constraint)
         return None
     if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J))):
