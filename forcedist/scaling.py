@@ -125,7 +125,7 @@ class _Entries:
             # (the key fixes both arrays' lengths: compared entry for entry)
             if bool((kept[0] == ind).all()) and bool((kept[1] == ptr).all()):
                 return kept[2].with_values(np.abs(C.data)[kept[3]])
-        cols = np.repeat(np.arange(C.shape[1]), np.diff(C.indptr))
+        cols = entry_columns(C)
         rows = C.indices.astype(np.int64)
         take = np.arange(C.data.shape[0])
         if symmetric:
