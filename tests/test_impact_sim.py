@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import PROBLEMS
 
 import forcedist
 from forcedist.impact import dimer, simulate
@@ -53,7 +54,7 @@ def test_friction_makes_a_tilted_dimer_move_sideways() -> None:
 
 
 def test_simulation_through_the_family() -> None:
-    sol = forcedist.solve(forcedist.load_problem("problems/impact_dimer_gamma08.toml"))
+    sol = forcedist.solve(forcedist.load_problem(PROBLEMS / "impact_dimer_gamma08.toml"))
     assert sol.status == "optimal"
     d = sol.result.to_dict()
     assert d["headline"].startswith("resting")
