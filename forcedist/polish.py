@@ -828,7 +828,9 @@ class PolishKernel:
         _lu, _piv, step, info = lapack.dgesv(K, -F)
         if info != 0:  # dependent active rows, or a free direction of an LP: the least step
             step = np.linalg.lstsq(K, -F, rcond=None)[0]
-        if not math.isfinite(float(step @ step)):  # (an overflow also refuses: conservative)
+        with np.errstate(over="ignore", invalid="ignore"):  # (no warning reaches the caller)
+            size = float(step @ step)
+        if not math.isfinite(size):  # (an overflow also refuses: conservative)
             return None
         # the equality rows are written as b - A x = 0, so their multipliers are -lam
         return step[:nv], -step[nv : nv + ne], step[nv + ne :]

@@ -95,3 +95,32 @@ def test_a_linear_program_is_polished_to_its_vertex():
     out = polish(prog, np.array([1.0 + 1e-7, 2.0 + 3e-8]), np.array([1.0, 1.0]))
     assert out is not None
     np.testing.assert_allclose(out[0], [1.0, 2.0], rtol=0, atol=1e-15)
+
+
+def test_a_step_whose_norm_overflows_is_refused_quietly(monkeypatch):
+    """A near-singular KKT matrix can give a Newton step of ~1e200 (seen in the fuzz, on a
+    min_peak stance and a colinear min_friction one): its squared norm overflows, the
+    polish refuses the step, and no numpy RuntimeWarning reaches the caller (with warnings
+    as errors it would be a foreign exception).  The solve then keeps the interior-point
+    answer, verified by the gate.
+    """
+    import warnings
+
+    from forcedist import polish as polish_module
+
+    real = polish_module.lapack.dgesv
+    calls = []
+
+    def huge(K, rhs):
+        lu, piv, step, info = real(K, rhs)
+        calls.append(info)
+        return lu, piv, np.full_like(step, 1e200), 0
+
+    monkeypatch.setattr(polish_module.lapack, "dgesv", huge)
+    p = fd.load_problem(PROBLEMS / "quadruped_flat.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = fd.solve(p, objective="max_margin")
+    assert calls  # (the polish's Newton step was taken, and refused)
+    assert sol.status == "optimal"
+    assert sol.info["admissibility"].passed
