@@ -818,7 +818,10 @@ class PolishKernel:
         nv, ne = self.nv, len(lam)
         K = blk.K.copy()
         if len(nu):
-            w = nu / t
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                w = nu / t  # (a cone's tail norm t near 0 at a diverging iterate)
+            if not np.all(np.isfinite(w)):  # (no step: as one whose norm overflows)
+                return None
             H = self.P + (blk.At.T * np.repeat(w, self.d - 1)) @ blk.At - (UA.T * w) @ UA
             K[:nv, :nv] = H
             K[nv + ne :, :nv] = J

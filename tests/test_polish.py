@@ -124,3 +124,30 @@ def test_a_step_whose_norm_overflows_is_refused_quietly(monkeypatch):
     assert calls  # (the polish's Newton step was taken, and refused)
     assert sol.status == "optimal"
     assert sol.info["admissibility"].passed
+
+
+@pytest.mark.parametrize("objective", ["feasible", "min_norm", "max_margin"])
+def test_a_cone_at_its_apex_in_the_polish_raises_no_warning(objective):
+    """The 10,000-problem fuzz's single contact under the centre of mass (mu = 1e-6, a
+    normal with a subnormal component, fn_max below the weight): the polish met a cone
+    whose tail norm was about 0 and divided by it (numpy's overflow warning reached the
+    caller).  The step is refused quietly, and the answer is the physics: infeasible, as
+    one contact of at most 165.5 N cannot carry 276 N.
+    """
+    import warnings
+
+    c = fd.PointContact(
+        name="c0",
+        position=np.array([-0.26642001, -0.52895227, 0.0]),
+        normal=np.array([-0.0, -5e-324, 1.0]),
+        mu=1e-6,
+        fn_min=2.7591575087188898,
+        fn_max=165.54945052313337,
+    )
+    body = fd.Body(mass=28.125968488469823, com=np.array([-0.26642001, -0.52895227, 0.77546719]))
+    p = fd.DistributionProblem(contacts=(c,), body=body)
+    assert 9.81 * body.mass > c.fn_max
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = fd.solve(p, objective=objective)
+    assert sol.status == "infeasible"
