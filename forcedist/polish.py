@@ -817,21 +817,22 @@ class PolishKernel:
         _res, _x, lam, nu, F, _u, t, UA, J = state
         nv, ne = self.nv, len(lam)
         K = blk.K.copy()
-        if len(nu):
-            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-                w = nu / t  # (a cone's tail norm t near 0 at a diverging iterate)
-            if not np.all(np.isfinite(w)):  # (no step: as one whose norm overflows)
-                return None
-            H = self.P + (blk.At.T * np.repeat(w, self.d - 1)) @ blk.At - (UA.T * w) @ UA
-            K[:nv, :nv] = H
-            K[nv + ne :, :nv] = J
-            K[:nv, nv + ne :] = J.T
-        else:
-            K[:nv, :nv] = self.P
-        _lu, _piv, step, info = lapack.dgesv(K, -F)
-        if info != 0:  # dependent active rows, or a free direction of an LP: the least step
-            step = np.linalg.lstsq(K, -F, rcond=None)[0]
-        with np.errstate(over="ignore", invalid="ignore"):  # (no warning reaches the caller)
+        # a diverging iterate (a cone's tail norm t near 0, a step that overflows) is
+        # refused below by finiteness, and no numpy warning reaches the caller
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            if len(nu):
+                w = nu / t
+                if not np.all(np.isfinite(w)):  # (no step: as one whose norm overflows)
+                    return None
+                H = self.P + (blk.At.T * np.repeat(w, self.d - 1)) @ blk.At - (UA.T * w) @ UA
+                K[:nv, :nv] = H
+                K[nv + ne :, :nv] = J
+                K[:nv, nv + ne :] = J.T
+            else:
+                K[:nv, :nv] = self.P
+            _lu, _piv, step, info = lapack.dgesv(K, -F)
+            if info != 0:  # dependent active rows, or a free direction of an LP: the least step
+                step = np.linalg.lstsq(K, -F, rcond=None)[0]
             size = float(step @ step)
         if not math.isfinite(size):  # (an overflow also refuses: conservative)
             return None
