@@ -9,6 +9,7 @@ Clarabel, tomli-w).  Everything else is an extra (docs/design.md §Architecture)
     cvxpy    cvxpy: the cvxpy backend and the bench baselines
     qp       qpsolvers, osqp: the qpsolvers backend
     robots   example-robot-data: its robot models
+    fast     numba: the Distributor's compiled kernels
     all      all of the above
 
 A module that needs an optional package imports it inside :func:`optional_import`, so a
@@ -36,6 +37,7 @@ EXTRAS: dict[str, str] = {
     "distributed": "dask",
     "klampt": "bench",
     "cdd": "cwc",
+    "numba": "fast",
 }
 """Importable top-level package -> the extra of ``forcedist`` that installs it."""
 

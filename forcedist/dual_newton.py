@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .kernels import CERTIFIED, SINGULAR, newton_one
 from .layout import Layout
 
 RESIDUAL_RTOL = 1e-12
@@ -219,7 +220,9 @@ class DualNewton:
                 return False
         return True
 
-    def solve_one(self, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
+    def solve_one(
+        self, w: np.ndarray, lam0: np.ndarray, compiled: bool = False
+    ) -> OneResult | None:
         """One load, few numpy calls per iteration: the certified answer or ``None``.
 
         The method of :meth:`solve` for one load ``w`` [N, N·m] (6,) from multipliers
@@ -229,7 +232,8 @@ class DualNewton:
         :meth:`solve` (equilibrium residual, dual cones, complementarity); ``None`` when
         it does not converge in :data:`ONE_MAX_ITER` iterations, the dual diverges (an
         infeasible load) or a check fails.  Layouts of more than :data:`ONE_ATOMS` atoms
-        run :meth:`solve` on one column.
+        run :meth:`solve` on one column.  ``compiled``: run the iteration as
+        :func:`forcedist.kernels.newton_one` (numba must be installed; docs/design.md §30.8).
         """
         if self.m > ONE_ATOMS:
             W = np.asarray(w, dtype=float)[:, None]
@@ -239,7 +243,7 @@ class DualNewton:
                 return None
             x, lam, iterations, gap = found
             return OneResult(x, lam, self.G @ x + w, iterations, gap)
-        return solve_one(self, w, lam0)
+        return solve_one(self, w, lam0, compiled)
 
     def _column(
         self, W: np.ndarray, lam: np.ndarray
@@ -623,6 +627,8 @@ class _One:
             np.concatenate([dn.Q[:, order], np.eye(6).reshape(36, 1)], axis=1)
         )
         self.atoms = list(zip(self.mu, self.k1, self.c, [u * u for u in self.mu], strict=True))
+        self.atom_array = np.array(self.atoms, dtype=float).reshape(m, 4)  # (the compiled route)
+        self._params: np.ndarray | None = None
         # [G | I]: ``g = G x + w`` as one product of the list ``x + w`` (no array sum)
         self.Gw = np.ascontiguousarray(np.concatenate([dn.G, np.eye(6)], axis=1))
         # H + floor I with every atom inside (J = I each, no Levenberg-Marquardt term): the
@@ -639,7 +645,32 @@ class _One:
         other.mu = dn.mu[:, 0].tolist()
         other.k1 = dn.k1[:, 0].tolist()
         other.atoms = list(zip(other.mu, other.k1, self.c, [u * u for u in other.mu], strict=True))
+        other.atom_array = np.array(other.atoms, dtype=float).reshape(self.m, 4)
         return other
+
+    def params(self, dn: DualNewton) -> np.ndarray:
+        """The constants of :func:`forcedist.kernels.newton_one` (``prm``), made on first use.
+
+        (They do not depend on ``mu``: :meth:`with_mu`'s copy shares them.)
+        """
+        if self._params is None:
+            self._params = np.array(
+                [
+                    self.floor,
+                    dn.norm_G,
+                    dn.lam_unit,
+                    dn.h_scale,
+                    ONE_RESIDUAL_RTOL,
+                    ONE_MAX_ITER,
+                    DIVERGED,
+                    ARMIJO,
+                    LM,
+                    LM_MAX,
+                    DUAL_RTOL,
+                    GAP_RTOL,
+                ]
+            )
+        return self._params
 
 
 def _one_of(dn: DualNewton) -> _One:
@@ -731,9 +762,15 @@ def _dgesv() -> Any:
 _DGESV: list[Any] = [None]
 
 
-def solve_one(dn: DualNewton, w: np.ndarray, lam0: np.ndarray) -> OneResult | None:
+def solve_one(
+    dn: DualNewton, w: np.ndarray, lam0: np.ndarray, compiled: bool = False
+) -> OneResult | None:
     """:meth:`DualNewton.solve_one` (see there)."""
     one = _one_of(dn)
+    if compiled:
+        decided, found = _compiled_one(dn, one, w, lam0)
+        if decided:
+            return found
     posv = _DPOSV[0]
     if posv is None:
         posv = _DPOSV[0] = _dposv()
@@ -742,6 +779,25 @@ def solve_one(dn: DualNewton, w: np.ndarray, lam0: np.ndarray) -> OneResult | No
 
 
 _DPOSV: list[Any] = [None]
+
+
+def _compiled_one(
+    dn: DualNewton, one: _One, w: np.ndarray, lam0: np.ndarray
+) -> tuple[bool, OneResult | None]:
+    """:func:`forcedist.kernels.newton_one` on one load: ``(decided, answer)``.
+
+    Not decided where its Newton matrix was not positive definite: the Python iteration,
+    which takes a least-squares step there, then runs from ``lam0``.
+    """
+    kernel = newton_one()
+    W = np.asarray(w, dtype=float)
+    lam = np.array(lam0, dtype=float)
+    code, x, lam, g, it, gap = kernel(
+        one.Gva, one.Ga, one.Q, one.atom_array, W, lam, one.params(dn)
+    )
+    if code == SINGULAR:
+        return False, None
+    return True, (OneResult(x, lam, g, int(it), float(gap)) if code == CERTIFIED else None)
 
 
 def _iterate_one(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 from pathlib import Path
@@ -127,6 +128,18 @@ seeds = st.integers(min_value=0, max_value=2**31 - 1)
 def run_slow() -> bool:
     """Whether the slow tests run (``--runslow`` sets FORCEDIST_RUN_SLOW=1 at configure)."""
     return os.environ.get("FORCEDIST_RUN_SLOW") == "1"
+
+
+COMPILED_MODES = [
+    False,
+    pytest.param(
+        True,
+        marks=pytest.mark.skipif(
+            importlib.util.find_spec("numba") is None, reason="numba (extra [fast]) not installed"
+        ),
+    ),
+]
+"""``compiled`` of a Distributor: the Python kernels, and the compiled ones where numba is."""
 
 
 def ci_examples(full: int, ci: int) -> int:

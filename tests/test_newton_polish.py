@@ -140,7 +140,7 @@ def test_a_refused_polish_falls_back_to_the_active_set(monkeypatch):
     want = fd.Distributor(p, fast_path=False, polish="active-set").solve(wrench=w)
     calls = []
 
-    def refuse(self, w, lam0):
+    def refuse(self, w, lam0, compiled=False):
         calls.append(1)
         return None
 

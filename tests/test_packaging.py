@@ -160,7 +160,7 @@ def test_the_extras_in_pyproject_install_what_the_errors_name():
     everything = set().union(
         *(
             _requirement_names(extras[e])
-            for e in ("robot", "fixture", "report", "cvxpy", "qp", "cwc", "thread", "dask")
+            for e in ("robot", "fixture", "report", "cvxpy", "qp", "cwc", "thread", "dask", "fast")
         )
     )
     (all_req,) = extras["all"]

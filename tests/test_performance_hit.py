@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import PROBLEMS, ci_examples
+from conftest import COMPILED_MODES, PROBLEMS, ci_examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -53,9 +53,15 @@ def _fused_only(kernel, layout):
         kernel._solve = general
 
 
-def fused_kernel(base: fd.DistributionProblem) -> tuple[fd.Distributor, Any, Any] | None:
-    """A Distributor of ``base``, its kernel and the kernel's fused test, or ``None``."""
-    d = fd.Distributor(base)
+def fused_kernel(
+    base: fd.DistributionProblem, compiled: bool = False
+) -> tuple[fd.Distributor, Any, Any] | None:
+    """A Distributor of ``base``, its kernel and the kernel's fused test, or ``None``.
+
+    (``compiled=False``: the Python form of the test, which these tests compare bit for bit
+    with the general test; ``tests/test_kernels.py`` compares the compiled one.)
+    """
+    d = fd.Distributor(base, compiled=compiled)
     kernel = d._kernel
     if kernel is None or kernel.fused is None:
         return None
@@ -79,9 +85,10 @@ def _edge(d: fd.Distributor, w_in: np.ndarray, w_out: np.ndarray) -> float:
     seed=st.integers(0, 10_000),
     steps=st.integers(-40, 40),
 )
-def test_fused_test_accepts_only_what_the_general_tests_accept(n, seed, steps):
+@pytest.mark.parametrize("compiled", COMPILED_MODES)
+def test_fused_test_accepts_only_what_the_general_tests_accept(compiled, n, seed, steps):
     p = _stance(n, seed)
-    d = fd.Distributor(p)
+    d = fd.Distributor(p, compiled=compiled)
     kernel = d._kernel
     assert kernel is not None and kernel.fused is not None
     assert kernel.fused.small == (kernel.fused.m <= solver_mod.SMALL_CONES)
@@ -112,17 +119,23 @@ def test_fused_test_accepts_only_what_the_general_tests_accept(n, seed, steps):
         assert admissibility(lay, x).passed
         if want is None:
             continue
+        if compiled:  # (its own product K w: the same x to rounding; the general test on it)
+            np.testing.assert_allclose(x, want.x, rtol=0, atol=64 * np.finfo(float).eps * 100.0)
+            want = kernel._solve(lay, 0.0, x)
+            if want is None:  # (refused by a last ulp, as above)
+                continue
         np.testing.assert_array_equal(x, want.x)
         np.testing.assert_allclose(got.forces, want.forces, rtol=0, atol=1e-13 * 100.0)
         assert got.info["solves"] == 0 and got.info["admissibility"].passed
 
 
-def test_a_clear_miss_is_final_and_a_near_miss_defers():
+@pytest.mark.parametrize("compiled", COMPILED_MODES)
+def test_a_clear_miss_is_final_and_a_near_miss_defers(compiled):
     """A push far outside the cones is refused by the fused test itself (no general
     test after it); one a few ulps past the edge goes on to the general test.
     """
     p = _stance(4, 3)
-    d = fd.Distributor(p)
+    d = fd.Distributor(p, compiled=compiled)
     kernel = d._kernel
     w_in = np.array([0, 0, -100.0, 0, 0, 0])
     w_out = w_in + np.array([90.0, 40.0, 0.0, 0.0, 0.0, 0.0])

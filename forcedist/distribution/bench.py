@@ -279,6 +279,8 @@ def _performance_quadruped(repeat: int) -> list[BenchRow]:
         against(dist_off, base, "<= 1.5x")
         against(one, fresh_row, "<= 2.5x")
         dist_on.notes["route"] = on.last_route
+        for r, d in ((dist_on, on), (dist_off, off)):  # (docs/design.md §30.8)
+            r.notes["kernels"] = "compiled (numba)" if d.compiled else "Python"
         rows += [base, fresh_row, dist_on, dist_off, one]
         if kind == "miss":
             try:

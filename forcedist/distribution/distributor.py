@@ -8,9 +8,11 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as v
+from .._optional import available
 from ..backends import PersistentSolver, RawResult, get_backend
 from ..conic import ConicProgram
-from ..errors import InputError, SolverError
+from ..errors import InputError, MissingExtraError, SolverError
+from ..kernels import enabled as kernels_enabled
 from ..layout import Layout
 from ..solution import Solution
 from .fastpath import SOLVER_LABEL, ConeCheck, LeastNorm
@@ -68,6 +70,12 @@ class Distributor:
         certified, where :class:`~forcedist.dual_newton.DualNewton` applies; the active-set
         polish otherwise) or ``"active-set"`` (always the backend's active-set polish, the
         route independent of dual Newton; docs/design.md §30.3).
+    compiled
+        Run the closed form's test and the dual Newton iteration compiled
+        (:mod:`forcedist.kernels`, docs/design.md §30.8): the same tests, the same gate.
+        ``None`` (default): where numba is installed (the ``[fast]`` extra) and
+        ``FORCEDIST_COMPILED`` is not ``0``; ``True`` without numba raises
+        :class:`~forcedist.errors.MissingExtraError`.
 
     Attributes
     ----------
@@ -99,6 +107,7 @@ class Distributor:
         solver_options: Mapping[str, Any] | None = None,
         fast_path: bool = True,
         polish: str = "dual-newton",
+        compiled: bool | None = None,
         **options: Any,
     ) -> None:
         if not isinstance(problem, DistributionProblem):
@@ -121,6 +130,11 @@ class Distributor:
         if polish not in POLISHES:
             raise InputError("polish", "unknown polish", polish, POLISHES)
         self.polish = polish
+        if compiled is not None and not isinstance(compiled, bool):
+            raise InputError("compiled", "must be true, false or None", compiled)
+        if compiled and not available("numba"):
+            raise MissingExtraError("numba", "fast", "the compiled kernels (compiled=True)")
+        self.compiled = kernels_enabled() if compiled is None else compiled
         # the polished route's solver stops at START_GAP (default settings only, §30.7)
         self._start = START_GAP if solver is None and not solver_options else None
         self.fast_path = (
@@ -167,6 +181,7 @@ class Distributor:
                 self.cone_check,
                 self._x_ref,
                 self.problem.objective.name,
+                self.compiled,
             )
 
     def _prepare_solved(self) -> None:
@@ -182,7 +197,7 @@ class Distributor:
         self._newton = None
         name = self.problem.objective.name
         if self._kernel is not None:  # (the fast path is on, min_norm or track, no robot)
-            self._newton = NewtonKernel.of(self.layout, self.least_norm, name)
+            self._newton = NewtonKernel.of(self.layout, self.least_norm, name, self.compiled)
         # the solver route's polish (docs/design.md §30.3): fast path on or off
         plain = type(self.objective).recover is Objective.recover
         self._polisher = self._newton if self.polish == "dual-newton" else None
@@ -192,7 +207,7 @@ class Distributor:
             and plain
             and self._program is not None
         ):
-            polisher = NewtonKernel.of(self.layout, None, name)
+            polisher = NewtonKernel.of(self.layout, None, name, self.compiled)
             # no closed form tried first (the fast path off), and the solver's start loose
             # (default settings: a named solver or settings ask for that solver's answer,
             # which Newton then polishes from its own multipliers): the inside step

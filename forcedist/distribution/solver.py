@@ -27,9 +27,20 @@ from ..conic import ConicProgram
 from ..dual_newton import DualNewton
 from ..errors import InputError, SolverError
 from ..headline import join_parts
+from ..kernels import ACCEPT as FUSED_ACCEPT
+from ..kernels import CLEAR_MISS as FUSED_CLEAR_MISS
+from ..kernels import closed_form_test
 from ..layout import Layout
 from ..solution import Solution, contact_metrics, status_of
-from ..verify import Admissibility, QuickGate, admissibility, polish, quick_gate
+from ..verify import (
+    GATE_RTOL,
+    QUICK_SLACK,
+    Admissibility,
+    QuickGate,
+    admissibility,
+    polish,
+    quick_gate,
+)
 from ..verify import _static as gate_arrays
 from .fastpath import EPS, MESSAGE, RESIDUAL_RTOL, SOLVER_LABEL, ConeCheck, LeastNorm
 from .margin.force_margin import force_margin
@@ -451,10 +462,19 @@ class ClosedFormKernel:
         The layout (any load); ``least``, ``check``, ``x_ref`` as for :func:`closed_form`.
     objective
         The objective's name (``Solution.objective``).
+    compiled
+        Run the one-product test as :func:`forcedist.kernels.closed_form_test` (numba must
+        be installed; docs/design.md §30.8).
     """
 
     def __init__(
-        self, layout: Layout, least: LeastNorm, check: ConeCheck, x_ref: np.ndarray, objective: str
+        self,
+        layout: Layout,
+        least: LeastNorm,
+        check: ConeCheck,
+        x_ref: np.ndarray,
+        objective: str,
+        compiled: bool = False,
     ) -> None:
         self.least, self.check = least, check
         self.K = least.K
@@ -480,6 +500,10 @@ class ClosedFormKernel:
             self.stacked = np.vstack([Gd, *rows, force])
         self.Gd, self.force, self.lean = Gd, force, lean
         self.fused = self._fused(x_ref)
+        self._test: Any = None  # the compiled test and its constants (the fused form only)
+        self._params: np.ndarray | None = None
+        if compiled and self.fused is not None:
+            self._test, self._params = closed_form_test(), self._constants(self.fused)
         self.n = layout.n
         self.names = [c.name for c in layout.contacts]
         self.reference_point = np.array(layout.reference_point, dtype=float)
@@ -519,11 +543,40 @@ class ClosedFormKernel:
         clear = CLEAR_MISS * (float(size.max()) + C) if k else math.inf
         return _Fused(-self.K, S, m, k, scale, factors, m <= SMALL_CONES, E, C, clear)
 
+    def _constants(self, f: _Fused) -> np.ndarray:
+        """The ``prm`` of :func:`forcedist.kernels._closed_form.fused_test` for ``f``."""
+        g = self.gate
+        return np.array(
+            [
+                f.m,
+                f.k,
+                *f.factors,
+                f.E,
+                f.C,
+                f.clear,
+                RESIDUAL_RTOL,
+                self.top,
+                g.length,
+                g.implied,
+                g._g,
+                g._gf,
+                g._gm,
+                GATE_RTOL,
+                QUICK_SLACK,
+            ]
+        )
+
     def solve(self, layout: Layout) -> Solution | None:
         """The verified closed-form Solution of ``layout`` (its load ``w``), or ``None``."""
         start = time.perf_counter()
         w = layout.w
         f = self.fused
+        if self._test is not None and f is not None:  # the same tests, compiled
+            code, x, Y = self._test(f.Kn, f.S, w, self._params)
+            if code == FUSED_ACCEPT:
+                return self._solution(layout, x, w, Y[6 + 3 * f.m :], None, start)
+            # (the general test on this x: a clear miss here is a clear miss there, §30.7)
+            return None if code == FUSED_CLEAR_MISS else self._solve(layout, start, x)
         if f is not None:
             x = f.Kn @ w
             Y = f.S @ x
@@ -586,11 +639,17 @@ class ClosedFormKernel:
         sd["solve_time_s"] = time.perf_counter() - start
         return sol
 
-    def _solve(self, layout: Layout, start: float) -> Solution | None:
-        """:meth:`solve` without the one-product form."""
+    def _solve(
+        self, layout: Layout, start: float, x0: np.ndarray | None = None
+    ) -> Solution | None:
+        """:meth:`solve` without the one-product form.
+
+        ``x0``: the least-norm point as the compiled test computed it (``x_ref`` is zero
+        there), tested as it is; by default ``-K w``.
+        """
         w = layout.w
         r = w if self.g_ref is None else self.g_ref + w
-        d = -(self.K @ r)
+        d = -(self.K @ r) if x0 is None or self.x_ref is not None else x0
         x = d if self.x_ref is None else self.x_ref + d
         dd = float(d @ d)
         if self.stacked is not None:
@@ -1210,6 +1269,9 @@ class NewtonKernel:
         ``least`` its :class:`~.fastpath.LeastNorm` (the cold start ``Y w``).
     objective
         The objective's name (``Solution.objective``).
+    compiled
+        Run the Newton iteration, and the inside step's closed form, compiled
+        (:mod:`forcedist.kernels`; numba must be installed; docs/design.md §30.8).
 
     Attributes
     ----------
@@ -1218,9 +1280,15 @@ class NewtonKernel:
     """
 
     def __init__(
-        self, layout: Layout, newton: DualNewton, least: LeastNorm | None, objective: str
+        self,
+        layout: Layout,
+        newton: DualNewton,
+        least: LeastNorm | None,
+        objective: str,
+        compiled: bool = False,
     ) -> None:
         self.newton = newton
+        self.compiled = compiled
         self.Y = None if least is None else least.Y
         self.gate = quick_gate(layout)
         self.force = _force_product(layout)
@@ -1235,19 +1303,22 @@ class NewtonKernel:
         self._inside: ClosedFormKernel | None = None
 
     @classmethod
-    def of(cls, layout: Layout, least: LeastNorm | None, objective: str) -> NewtonKernel | None:
+    def of(
+        cls, layout: Layout, least: LeastNorm | None, objective: str, compiled: bool = False
+    ) -> NewtonKernel | None:
         """The kernel of ``layout``, or ``None`` where the method does not apply.
 
         ``min_norm`` without a robot, and :meth:`~forcedist.dual_newton.DualNewton.of`'s
         conditions (point atoms, exact cones of finite ``mu > 0``, no bounds or limits).
         Without ``least`` the kernel only polishes (:meth:`polish`): it has no cold start.
+        ``compiled`` as for the class.
         """
         if objective != "min_norm" or layout.problem.robot is not None:
             return None
         newton = DualNewton.of(layout)
         if newton is None:
             return None
-        return cls(layout, newton, least, objective)
+        return cls(layout, newton, least, objective, compiled)
 
     def with_inside_step(self, layout: Layout, program: ConicProgram) -> NewtonKernel:
         """Give the polish its inside step on ``program`` (``layout``'s ``min_norm``); ``self``.
@@ -1269,7 +1340,7 @@ class NewtonKernel:
             least = LeastNorm.of(layout)
             check = ConeCheck(program, program.rows["equilibrium"])
             x_ref = np.zeros(layout.nx)
-            self._inside = ClosedFormKernel(layout, least, check, x_ref, "min_norm")
+            self._inside = ClosedFormKernel(layout, least, check, x_ref, "min_norm", self.compiled)
         return self._inside
 
     def start(self, w: np.ndarray) -> np.ndarray:
@@ -1338,7 +1409,7 @@ class NewtonKernel:
         """
         start = time.perf_counter()
         w = layout.w
-        res = self.newton.solve_one(w, self.start(w) if lam0 is None else lam0)
+        res = self.newton.solve_one(w, self.start(w) if lam0 is None else lam0, self.compiled)
         if res is None:
             return None
         x = res.x
