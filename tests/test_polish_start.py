@@ -58,7 +58,9 @@ def test_a_refused_polish_is_solved_again_at_the_usual_tolerances(monkeypatch):
     p = fd.load_problem(QUAD)
     w = _push(p, 0.38, 0.3)
     want = fd.Distributor(p, fast_path=False, polish="active-set").solve(wrench=w)
-    monkeypatch.setattr(dual_newton.DualNewton, "solve_one", lambda self, w, lam0: None)
+    monkeypatch.setattr(
+        dual_newton.DualNewton, "solve_one", lambda self, w, lam0, compiled=False: None
+    )
     d = fd.Distributor(p, fast_path=False)
     got = d.solve(wrench=w)
     assert got.solver == "clarabel" and _is_full(got.info["solver_settings"])

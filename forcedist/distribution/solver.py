@@ -639,9 +639,7 @@ class ClosedFormKernel:
         sd["solve_time_s"] = time.perf_counter() - start
         return sol
 
-    def _solve(
-        self, layout: Layout, start: float, x0: np.ndarray | None = None
-    ) -> Solution | None:
+    def _solve(self, layout: Layout, start: float, x0: np.ndarray | None = None) -> Solution | None:
         """:meth:`solve` without the one-product form.
 
         ``x0``: the least-norm point as the compiled test computed it (``x_ref`` is zero
