@@ -31,8 +31,9 @@ def fused_test(
     ``m``, ``k``, the program's and the gate's tail factors, the threshold's ``E`` and
     ``C``, ``clear``, the balance test's relative tolerance and ``||G||`` bound, then the
     gate's ``length`` [m], ``implied`` [N], ``g``, ``gf``, ``gm``, ``GATE_RTOL`` and
-    ``QUICK_SLACK``.  ``||x||`` is computed as a sum of squares (relative error below
-    8 eps): the tests take it rounded up by ``1e-14``, so that no rounding loosens a test.
+    ``QUICK_SLACK``.  ``||x||`` is computed as a sum of squares, as the Python tests' own
+    ``sqrt(x @ x)`` (relative error below ``(nv/2 + 1) eps``, which ``E``, ``C`` and
+    ``QUICK_SLACK`` allow for); the tests take it rounded up by ``1e-14`` on top.
     """
     nv = Kn.shape[0]
     x = np.empty(nv)
