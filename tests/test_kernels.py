@@ -384,3 +384,33 @@ def test_the_compiled_certificate_keeps_each_check():
     # no force at all (p = 0): refused by both
     assert dn.solve_one(np.zeros(6), np.zeros(6), compiled=True) is None
     assert dn.solve_one(np.zeros(6), np.zeros(6), compiled=False) is None
+
+
+def test_a_numba_that_does_not_import_leaves_the_python_kernels(tmp_path):
+    """numba found but refusing to import (built for an older NumPy): a default
+    Distributor runs the Python kernels rather than failing to construct.
+    """
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    fake = tmp_path / "numba"
+    fake.mkdir()
+    (fake / "__init__.py").write_text('raise ImportError("Numba needs NumPy 2.2 or less")\n')
+    src = str(Path(fd.__file__).resolve().parents[1])
+    path = os.pathsep.join([str(tmp_path), src, os.environ.get("PYTHONPATH", "")])
+    code = (
+        "import forcedist as fd\n"
+        f"p = fd.load_problem({str(QUAD)!r})\n"
+        "d = fd.Distributor(p)\n"
+        "assert d.compiled is False and d._kernel._test is None\n"
+        "assert d.solve(wrench=p.wrench).status == 'optimal'\n"
+        "print('ok')\n"
+    )
+    env = {**os.environ, "PYTHONPATH": path}
+    env.pop(kernels.ENV, None)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

@@ -12,6 +12,7 @@ process that solves once and should not pay numba's import).
 
 from __future__ import annotations
 
+import importlib
 import os
 from typing import Any
 
@@ -36,8 +37,29 @@ ENV = "FORCEDIST_COMPILED"
 
 
 def enabled() -> bool:
-    """Whether the compiled kernels run here: numba importable and not turned off by :data:`ENV`."""
-    return os.environ.get(ENV, "1") != "0" and available("numba")
+    """Whether the compiled kernels run here: numba importable and not turned off by :data:`ENV`.
+
+    Importable, not only installed: a numba built for an older NumPy is found but refuses
+    to import, and then the Python kernels run (numba is imported here, once, as the
+    kernels' construction would import it anyway).
+    """
+    if os.environ.get(ENV, "1") == "0" or not available("numba"):
+        return False
+    if not _IMPORTS:
+        _IMPORTS.append(_numba_imports())
+    return _IMPORTS[0]
+
+
+def _numba_imports() -> bool:
+    """Whether ``import numba`` succeeds (its own failure, of any kind, is a no)."""
+    try:
+        importlib.import_module("numba")
+    except Exception:  # e.g. "Numba needs NumPy 2.2 or less": the Python kernels, then
+        return False
+    return True
+
+
+_IMPORTS: list[bool] = []
 
 
 def closed_form_test() -> Any:
