@@ -2,8 +2,9 @@
 
 With numba installed a Distributor runs the closed form's one-product test and the dual
 Newton iteration compiled.  They must decide as the Python routes do (same status, same
-route, same Newton steps), give their answers to rounding, certify only what the gate
-passes, at loads 1e-3..1e6, lengths 1e-3..1e3 and ``mu`` 1e-3..50 on rank-deficient
+route and Newton steps but where dual Newton stalls and rounding decides), keep every
+threshold and check of the Python code, give their answers to rounding, certify only
+what the gate passes, at loads 1e-3..1e6, lengths 1e-3..1e3 and ``mu`` 1e-3..50 on rank-deficient
 stances too, and hand a singular Newton matrix back to the Python iteration.
 """
 
