@@ -188,8 +188,12 @@ def test_the_compiled_option():
 
 def test_without_numba_or_turned_off(monkeypatch):
     p = fd.load_problem(QUAD)
+    for off in ("0", "false", "Off", " no "):
+        monkeypatch.setenv(kernels.ENV, off)
+        assert fd.Distributor(p).compiled is False
+    monkeypatch.setenv(kernels.ENV, "1")
+    assert fd.Distributor(p).compiled is True
     monkeypatch.setenv(kernels.ENV, "0")
-    assert fd.Distributor(p).compiled is False
     assert fd.Distributor(p, compiled=True).compiled is True  # (asked for: numba is here)
     monkeypatch.delenv(kernels.ENV)
     monkeypatch.setattr(kernels, "available", lambda name: False)

@@ -73,8 +73,9 @@ class Distributor:
     compiled
         Run the closed form's test and the dual Newton iteration compiled
         (:mod:`forcedist.kernels`, docs/design.md §30.8): the same tests, the same gate.
-        ``None`` (default): where numba is installed (the ``[fast]`` extra) and
-        ``FORCEDIST_COMPILED`` is not ``0``; ``True`` without numba raises
+        ``None`` (default): where numba imports (the ``[fast]`` extra) and
+        ``FORCEDIST_COMPILED`` is not ``0``, ``false``, ``no`` or ``off``; ``True`` without
+        numba raises
         :class:`~forcedist.errors.MissingExtraError`.
 
     Attributes

@@ -6,8 +6,9 @@ Distributor call (docs/design.md §30.8).  Where numba is installed, :class:`Dis
 runs these two loops compiled; their answers go through the same verification gate as
 the Python routes', which stay the reference (and the route everywhere else).
 
-``FORCEDIST_COMPILED=0`` in the environment turns the kernels off (a comparison, or a
-process that solves once and should not pay numba's import).
+``FORCEDIST_COMPILED=0`` (or ``false``, ``no``, ``off``) in the environment turns the
+kernels off (a comparison, or a process that solves once and should not pay numba's
+import).
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ __all__ = [
 ]
 
 ENV = "FORCEDIST_COMPILED"
-"""The environment variable that turns the compiled kernels off (value ``0``)."""
+"""The environment variable that turns the compiled kernels off (a value in :data:`OFF`)."""
+OFF = ("0", "false", "no", "off")
+"""The values of :data:`ENV` (any case) that turn the kernels off."""
 
 
 def enabled() -> bool:
@@ -43,7 +46,7 @@ def enabled() -> bool:
     to import, and then the Python kernels run (numba is imported here, once, as the
     kernels' construction would import it anyway).
     """
-    if os.environ.get(ENV, "1") == "0" or not available("numba"):
+    if os.environ.get(ENV, "1").strip().lower() in OFF or not available("numba"):
         return False
     if not _IMPORTS:
         _IMPORTS.append(_numba_imports())
@@ -51,10 +54,10 @@ def enabled() -> bool:
 
 
 def _numba_imports() -> bool:
-    """Whether ``import numba`` succeeds (its own failure, of any kind, is a no)."""
+    """Whether ``import numba`` succeeds (an unsupported NumPy: numba raises ImportError)."""
     try:
         importlib.import_module("numba")
-    except Exception:  # e.g. "Numba needs NumPy 2.2 or less": the Python kernels, then
+    except ImportError:  # e.g. "Numba needs NumPy 2.2 or less": the Python kernels, then
         return False
     return True
 
