@@ -84,6 +84,14 @@ def test_cycle_tangents_match_finite_differences(seed, amp, elastic):
     assert m.dforce is not None
     eps = 1e-7 * amp
     err, big = 0.0, np.max(np.abs(m.dforce))
+    # a cycle that sticks throughout and touches the friction limit at two samples is a
+    # corner of the period map (either touch may place the slider): its Jacobian is
+    # set-valued, and central differences straddle the corner
+    ft = np.hypot(m.force[:, :, 0], m.force[:, :, 1])
+    cap = pts.mu[:, None] * m.force[:, :, 2]
+    touches = np.sum(np.abs(ft - cap) <= 1e-9 * np.maximum(cap, 1e-300), axis=1)
+    corner = np.all(m.state == STICK, axis=1) & (touches >= 2)
+    assume(not np.all(corner))
     for comp in range(3):
         for h in range(HM.nh):
             dc = np.zeros_like(c)
@@ -92,6 +100,7 @@ def test_cycle_tangents_match_finite_differences(seed, amp, elastic):
             fd = (mp.force - mm.force) / (2 * eps)
             # a sample switching stick/slip inside ±eps makes a kink: skip those points
             same = np.all(mp.state == m.state, axis=1) & np.all(mm.state == m.state, axis=1)
+            same &= ~corner  # (and the corners of the period map: no derivative there)
             if np.any(same):
                 err = max(err, float(np.max(np.abs(fd - m.dforce[:, :, :, comp, h])[same])))
     assert err <= 1e-5 * big

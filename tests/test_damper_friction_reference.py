@@ -147,8 +147,9 @@ def test_vectorised_element_equals_the_scalar_reference(seed, npoints, amp, open
         np.testing.assert_allclose(m.force[p], force, rtol=0, atol=1e-10 * scale)
         np.testing.assert_allclose(m.slider[p], slider, rtol=0, atol=1e-10 * scale)
         # a sticking cycle that touches the friction limit at two samples is a corner of
-        # the period map: the Jacobian is set-valued there (either touch may bind)
-        if np.sum(np.abs(margin) <= 1e-9) >= 2:
+        # the period map: the Jacobian is set-valued there (either touch may bind); a cycle
+        # that slips somewhere is no corner, however many samples touch the limit
+        if np.all(state == STICK) and np.sum(np.abs(margin) <= 1e-9) >= 2:
             corners += 1
             continue
         big = max(1.0, float(np.max(np.abs(dforce))))
