@@ -419,3 +419,40 @@ def test_a_numba_that_does_not_import_leaves_the_python_kernels(tmp_path):
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
     )
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
+def test_kernels_compile_without_a_writable_cache(tmp_path):
+    """Where numba finds no cache directory it can write (a read-only installation and
+    home: here no cache locator at all), the kernels compile per process and run.
+    """
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "nolocator.py").write_text(
+        "class Never:\n"
+        "    @classmethod\n"
+        "    def from_function(cls, py_func, path):\n"
+        "        return None\n"
+    )
+    code = (
+        "import forcedist as fd\n"
+        f"p = fd.load_problem({str(QUAD)!r})\n"
+        "d = fd.Distributor(p, compiled=True)\n"
+        "s = d.solve(wrench=p.wrench)\n"
+        "assert d._kernel._test is not None and d.last_route == 'closed-form'\n"
+        "assert s.status == 'optimal'\n"
+        "w = p.wrench.copy(); w[0] += 0.38 * abs(w[2])\n"
+        "assert d.solve(wrench=w).status == 'optimal' and d.last_route == 'dual-newton'\n"
+        "print('ok')\n"
+    )
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+        "NUMBA_CACHE_LOCATOR_CLASSES": "nolocator.Never",
+    }
+    env.pop(kernels.ENV, None)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

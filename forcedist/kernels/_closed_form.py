@@ -11,15 +11,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel
 from .codes import ACCEPT, CLEAR_MISS, UNDECIDED
 
 N_PARAMS = 16
 """Entries of :func:`fused_test`'s ``prm`` (see there)."""
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def fused_test(
     Kn: np.ndarray, S: np.ndarray, w: np.ndarray, prm: np.ndarray
 ) -> tuple[int, np.ndarray, np.ndarray]:

@@ -11,15 +11,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel
 from .codes import CERTIFIED, REFUSED, SINGULAR
 
 N_PARAMS = 12
 """Entries of :func:`newton_one`'s ``prm`` (see there)."""
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _project(
     Gva: np.ndarray,
     Gw: np.ndarray,
@@ -83,7 +83,7 @@ def _project(
     return g, p, math.sqrt(gg), math.sqrt(xx), inside
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def _step(Q: np.ndarray, J: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, bool]:
     """Solve ``H step = g`` with ``H = (Q J)`` (6, 6) by Cholesky: ``(step, ok)``."""
     H = np.empty((6, 6))
@@ -119,7 +119,7 @@ def _step(Q: np.ndarray, J: np.ndarray, g: np.ndarray) -> tuple[np.ndarray, bool
     return step, True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@kernel
 def newton_one(
     Gva: np.ndarray,
     Gw: np.ndarray,
