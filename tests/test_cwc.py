@@ -569,3 +569,69 @@ def test_cli_cone_bad_options_and_limits(capsys, tmp_path) -> None:
     assert main(["cone", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "contacts[0].mu" in err
+
+
+def _face_rays(c: WrenchCone) -> np.ndarray | None:
+    """The extreme rays of the faces' own set ``{w: A w <= 0, E w = 0}`` (cdd, unit rows),
+    or ``None`` where cdd's floating point cannot enumerate them.
+    """
+    cdd = pytest.importorskip("cdd")
+    rows = [np.r_[0.0, -a] for a in c.face] + [np.r_[0.0, e] for e in c.face_equalities]
+    mat = cdd.matrix_from_array(np.array(rows).tolist(), rep_type=cdd.RepType.INEQUALITY)
+    mat.lin_set = frozenset(range(len(c.face), len(rows)))
+    try:
+        gens = cdd.copy_generators(cdd.polyhedron_from_matrix(mat))
+    except RuntimeError:
+        return None
+    g = np.array(gens.array, dtype=float).reshape(-1, 7)
+    out = [g[i, 1:] for i in range(len(g)) if g[i, 0] == 0.0]
+    out += [s * g[i, 1:] for i in sorted(gens.lin_set) for s in (1.0, -1.0)]
+    R = np.array([r for r in out if np.linalg.norm(r) > 0])
+    return R / np.linalg.norm(R, axis=1)[:, None]
+
+
+@pytest.mark.parametrize("seed", [3, 7, 11, 13, 17])
+def test_every_extreme_ray_of_the_faces_is_a_realizable_wrench(seed: int) -> None:
+    """The faces are not too loose: each extreme ray of their set balances (an independent
+    feasibility solve).  Seed 3 is a stance where cdd's redundancy removal dropped six
+    faces that were not redundant, leaving a ray 1 % outside the wrench cone.
+    """
+    rng = np.random.default_rng(100 + seed)
+    n = [2, 3, 3, 4][seed % 4]
+    problem = _random_stance(rng, n, int(rng.integers(3, 6)))
+    c = wrench_cone(problem)
+    rays = _face_rays(c)
+    if rays is None:
+        pytest.skip("cdd cannot enumerate this face set's rays in floating point")
+    scale = float(np.linalg.norm(problem.wrench)) or 100.0
+    for r in rays:
+        sol = _feasible(problem, r * scale)
+        assert sol.status == "optimal", (r, sol.status, sol.message)
+
+
+def test_a_face_dropped_by_the_redundancy_removal_is_put_back(monkeypatch) -> None:
+    """A non-redundant face removed with the redundant ones (as cdd's floating point can)
+    is found by its LP and restored: the same cone as without the loss; a redundant row
+    (here a copy of a face, scaled) stays out.
+    """
+    p = fd.load_problem(PROBLEMS / "quadruped_flat.toml")
+    want = wrench_cone(p)
+    real = cwc_mod.restore_dropped
+    seen = []
+
+    def lossy(before, before_lin, arr, ineq, lin, box):
+        lost = int(ineq[0])  # cdd also drops a true face
+        keep = [i for i in range(len(arr)) if i != lost]
+        arr2 = arr[keep]
+        ineq2 = np.array([keep.index(i) for i in ineq if i != lost], dtype=int)
+        lin2 = [keep.index(i) for i in lin]
+        before2 = np.vstack([before, 2.0 * arr[ineq[1]]])  # and a redundant copy
+        out = real(before2, before_lin, arr2, ineq2, lin2, box)
+        seen.append((len(arr2), len(out[0])))
+        return out
+
+    monkeypatch.setattr(cwc_mod, "restore_dropped", lossy)
+    got = wrench_cone(p)
+    assert seen and seen[0][1] == seen[0][0] + 1  # the lost face back, the copy not
+    assert len(got.face) == len(want.face)
+    assert _rows_match(got.face, want.face, 1e-9) <= 1e-9

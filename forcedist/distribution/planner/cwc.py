@@ -24,6 +24,7 @@ from ...errors import InputError, LimitExceededError, SolverError
 from ...solution import json_safe
 from ...wrench import atom_wrench_matrix, shift_wrench
 from ..problem import DistributionProblem
+from .faces import restore_dropped
 
 MAX_BOUNDED_CONTACTS = 3
 """Most contacts with normal-force bounds (``fn_min > 0`` or finite ``fn_max``) whose
@@ -568,10 +569,14 @@ def _from_generators(
     _canonicalize(cdd, mat)
     poly = cdd.polyhedron_from_matrix(mat)
     H = cdd.copy_inequalities(poly)
+    before, before_lin = np.array(H.array, dtype=float).reshape(-1, 7), set(H.lin_set)
     _canonicalize(cdd, H)
     arr = np.array(H.array, dtype=float).reshape(-1, 7)
     lin = sorted(H.lin_set)
     ineq = np.array([i for i in range(len(arr)) if i not in H.lin_set], dtype=int)
+    # a face the redundancy removal dropped wrongly would leave the set too large
+    box = 2.0 * max(1.0, float(np.abs(points).max(initial=0.0)))  # (rays: unit rows)
+    arr, ineq = restore_dropped(before, before_lin, arr, ineq, lin, box)
     _check_faces(arr, np.asarray(V, dtype=float), ineq, lin)
     # cdd rows [b, a]: b + a·w̃ >= 0, i.e. -a·w̃ <= b; in the problem's units w̃ = s * w
     A = -arr[ineq, 1:] * s

@@ -1,0 +1,92 @@
+"""Faces that cdd's floating-point redundancy removal dropped, found and put back.
+
+``cdd.matrix_canonicalize`` removes the rows it finds redundant by LPs in floating point;
+a face that is nearly, but not, redundant can go with them, and the faces left then hold
+wrenches outside the set (a planner would trust them).  Each dropped row is tested here by
+one LP over the rows kept (HiGHS, through scipy): where a point of the kept set, in a box
+about the generators, violates the row by more than :data:`DROPPED_RTOL` of the box, the
+row is put back (docs/design.md §36).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linprog
+
+DROPPED_RTOL = 1e-9
+"""A dropped row violated by more than this fraction of ``|a| box`` inside the kept rows'
+set is not redundant: it is put back."""
+
+
+def restore_dropped(
+    before: np.ndarray,
+    before_lin: set[int],
+    arr: np.ndarray,
+    ineq: np.ndarray,
+    lin: list[int],
+    box: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cdd's canonical rows ``arr`` with every row it dropped from ``before`` wrongly put back.
+
+    Parameters
+    ----------
+    before
+        cdd's rows ``[b, a]`` (``b + a·w >= 0``) before its redundancy removal, ``(r0, 7)``;
+        ``before_lin`` the indices of its equalities.
+    arr, ineq, lin
+        The rows after it, ``(r, 7)``, and the indices of its inequalities and equalities.
+    box
+        A bound on the generators' coordinates (scaled space): the LPs run in
+        ``[-box, box]⁶``.
+
+    Returns
+    -------
+    tuple
+        The rows ``(r + k, 7)`` and the inequalities' indices, ``k`` rows put back.
+    """
+    kept = [arr[i] for i in ineq] + [arr[i] for i in lin] + [-arr[i] for i in lin]
+    K = np.array(kept, dtype=float).reshape(-1, before.shape[1])
+    unit = K / np.maximum(np.linalg.norm(K, axis=1), 1e-300)[:, None]
+    candidates = []
+    for i, row in enumerate(before):
+        candidates += [row, -row] if i in before_lin else [row]
+    back = []
+    for row in candidates:
+        size = float(np.linalg.norm(row[1:]))
+        if size == 0.0:
+            continue
+        r = row / float(np.linalg.norm(row))
+        if len(unit) and float(np.max(unit @ r)) >= 1.0 - 1e-12:
+            continue  # (kept, up to scale)
+        if not _redundant(row, arr, ineq, lin, box):
+            back.append(row)
+    if not back:
+        return arr, ineq
+    out = np.vstack([arr, np.array(back)])
+    return out, np.r_[ineq, np.arange(len(arr), len(out))].astype(int)
+
+
+def _redundant(
+    row: np.ndarray, arr: np.ndarray, ineq: np.ndarray, lin: list[int], box: float
+) -> bool:
+    """Whether ``b + a·w >= 0`` holds (to :data:`DROPPED_RTOL`) on the kept rows' set in the box.
+
+    An LP that does not solve counts as "not redundant": the row is kept, which is safe.
+    """
+    n = arr.shape[1] - 1
+    A_ub = -arr[ineq, 1:] if len(ineq) else None
+    b_ub = arr[ineq, 0] if len(ineq) else None
+    A_eq = arr[lin, 1:] if lin else None
+    b_eq = -arr[lin, 0] if lin else None
+    res = linprog(
+        row[1:],
+        A_ub=A_ub,
+        b_ub=b_ub,
+        A_eq=A_eq,
+        b_eq=b_eq,
+        bounds=[(-box, box)] * n,
+        method="highs",
+    )
+    if res.status != 0:
+        return False
+    return bool(row[0] + res.fun >= -DROPPED_RTOL * float(np.linalg.norm(row[1:])) * box)
