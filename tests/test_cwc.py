@@ -635,3 +635,27 @@ def test_a_face_dropped_by_the_redundancy_removal_is_put_back(monkeypatch) -> No
     assert seen and seen[0][1] == seen[0][0] + 1  # the lost face back, the copy not
     assert len(got.face) == len(want.face)
     assert _rows_match(got.face, want.face, 1e-9) <= 1e-9
+
+
+@pytest.mark.parametrize("delta", [1e-4, 1e-6, 1e-8])
+def test_a_dropped_face_nearly_parallel_to_a_kept_one_is_put_back(delta: float) -> None:
+    """A dropped face ``w1 + delta w2 >= 0`` a mere ``delta`` rad from the kept ``w1 >= 0``
+    is violated by ``2 delta`` in the box (at ``w1 = 0, w2 = -2, w6 = 2``), far beyond
+    ``DROPPED_RTOL``: it is put back (an angle pre-filter ``1 - cos <= 1e-12`` let faces up
+    to 1.4e-6 rad from a kept one escape); an exact copy of a kept row stays out.
+    """
+    from forcedist.distribution.planner.faces import restore_dropped
+
+    rows = [np.r_[0.0, 1, 0, 0, 0, 0, 0], np.r_[0.0, 0, 0, 0, 0, 0, 1]]  # w1 >= 0, w6 >= 0
+    for j in (1, 2, 3, 4):
+        for sg in (1.0, -1.0):
+            a = np.zeros(6)
+            a[5], a[j] = 1.0, sg  # w6 >= |w_j|
+            rows.append(np.r_[0.0, a])
+    arr = np.array(rows)
+    ineq = np.arange(len(arr))
+    face = np.r_[0.0, 1.0, delta, 0, 0, 0, 0]
+    before = np.vstack([arr, face, 3.0 * arr[1]])
+    out, ineq2 = restore_dropped(before, set(), arr, ineq, [], 2.0)
+    assert len(out) == len(arr) + 1 and np.array_equal(out[-1], face)
+    assert list(ineq2) == list(range(len(arr) + 1))

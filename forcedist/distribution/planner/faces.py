@@ -17,6 +17,10 @@ DROPPED_RTOL = 1e-9
 """A dropped row violated by more than this fraction of ``|a| box`` inside the kept rows'
 set is not redundant: it is put back."""
 
+_HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
+"""HiGHS's tolerances for these LPs: its defaults (1e-7) let the minimum come out above the
+true one by about 1e-7 of the box, which would hide violations 100 times DROPPED_RTOL."""
+
 
 def restore_dropped(
     before: np.ndarray,
@@ -51,13 +55,20 @@ def restore_dropped(
     for i, row in enumerate(before):
         candidates += [row, -row] if i in before_lin else [row]
     back = []
+    reach = 1.0 + np.sqrt(before.shape[1] - 1) * box  # |(1, w)| in the box
     for row in candidates:
         size = float(np.linalg.norm(row[1:]))
         if size == 0.0:
             continue
-        r = row / float(np.linalg.norm(row))
-        if len(unit) and float(np.max(unit @ r)) >= 1.0 - 1e-12:
-            continue  # (kept, up to scale)
+        norm = float(np.linalg.norm(row))
+        r = row / norm
+        # kept, up to scale, to well within the tolerance: a unit row ``u`` kept holds
+        # ``r·(1, w) >= -|r - u| reach`` on the kept set (an angle test, 1 - cos <= 1e-12,
+        # would let faces 1e-6 rad from a kept one, violated by 1e-6 of the box, escape)
+        if len(unit) and float(np.min(np.linalg.norm(unit - r, axis=1))) * reach <= (
+            0.1 * DROPPED_RTOL * size / norm * box
+        ):
+            continue
         if not _redundant(row, arr, ineq, lin, box):
             back.append(row)
     if not back:
@@ -86,6 +97,7 @@ def _redundant(
         b_eq=b_eq,
         bounds=[(-box, box)] * n,
         method="highs",
+        options=_HIGHS,
     )
     if res.status != 0:
         return False
