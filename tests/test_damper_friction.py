@@ -7,7 +7,7 @@ marching, and the tangents (through the periodic state) against finite differenc
 
 import numpy as np
 from conftest import ci_examples
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from forcedist.damper.friction import SLIP, STICK, PointSet, _period, march
@@ -73,8 +73,16 @@ def test_a_point_that_never_slips_keeps_the_quasi_static_slider():
 
 @settings(max_examples=ci_examples(25, 5))
 @given(seed=st.integers(0, 2**31 - 1), amp=st.floats(0.05, 2.0), elastic=st.booleans())
+@example(seed=228, amp=0.1313729533153445, elastic=False)
+@example(seed=1321, amp=0.848781694062829, elastic=True)
 def test_cycle_tangents_match_finite_differences(seed, amp, elastic):
-    """d force / d c through the periodic state, against central differences."""
+    """d force / d c through the periodic state, against central differences.
+
+    The two examples each hold a point whose cycle sticks throughout and touches the
+    friction limit at two samples (a corner of the discs the slider must stay in,
+    docs/design.md §35): its tangent is checked too; forward and backward differences agree
+    with it alike (to 4e-7 of the largest entry), so the corner is no kink to skip.
+    """
     rng = np.random.default_rng(seed)
     P = 6
     pts = _points(P, rng, elastic)
@@ -84,14 +92,6 @@ def test_cycle_tangents_match_finite_differences(seed, amp, elastic):
     assert m.dforce is not None
     eps = 1e-7 * amp
     err, big = 0.0, np.max(np.abs(m.dforce))
-    # a cycle that sticks throughout and touches the friction limit at two samples is a
-    # corner of the period map (either touch may place the slider): its Jacobian is
-    # set-valued, and central differences straddle the corner
-    ft = np.hypot(m.force[:, :, 0], m.force[:, :, 1])
-    cap = pts.mu[:, None] * m.force[:, :, 2]
-    touches = np.sum(np.abs(ft - cap) <= 1e-9 * np.maximum(cap, 1e-300), axis=1)
-    corner = np.all(m.state == STICK, axis=1) & (touches >= 2)
-    assume(not np.all(corner))
     for comp in range(3):
         for h in range(HM.nh):
             dc = np.zeros_like(c)
@@ -100,7 +100,6 @@ def test_cycle_tangents_match_finite_differences(seed, amp, elastic):
             fd = (mp.force - mm.force) / (2 * eps)
             # a sample switching stick/slip inside ±eps makes a kink: skip those points
             same = np.all(mp.state == m.state, axis=1) & np.all(mm.state == m.state, axis=1)
-            same &= ~corner  # (and the corners of the period map: no derivative there)
             if np.any(same):
                 err = max(err, float(np.max(np.abs(fd - m.dforce[:, :, :, comp, h])[same])))
     assert err <= 1e-5 * big
