@@ -590,11 +590,12 @@ def _face_rays(c: WrenchCone) -> np.ndarray | None:
     return R / np.linalg.norm(R, axis=1)[:, None]
 
 
-@pytest.mark.parametrize("seed", [3, 7, 11, 13, 17])
+@pytest.mark.parametrize("seed", [3, 7, 11, 13, 17, 47, 129])
 def test_every_extreme_ray_of_the_faces_is_a_realizable_wrench(seed: int) -> None:
     """The faces are not too loose: each extreme ray of their set balances (an independent
     feasibility solve).  Seed 3 is a stance where cdd's redundancy removal dropped six
-    faces that were not redundant, leaving a ray 1 % outside the wrench cone.
+    faces that were not redundant, leaving a ray 1 % outside the wrench cone; 47 and 129
+    are two more such stances (12 of 400 seeds; 7, 11, 13, 17 pass without the repair).
     """
     rng = np.random.default_rng(100 + seed)
     n = [2, 3, 3, 4][seed % 4]
