@@ -660,3 +660,22 @@ def test_a_dropped_face_nearly_parallel_to_a_kept_one_is_put_back(delta: float) 
     out, ineq2 = restore_dropped(before, set(), arr, ineq, [], 2.0)
     assert len(out) == len(arr) + 1 and np.array_equal(out[-1], face)
     assert list(ineq2) == list(range(len(arr) + 1))
+
+
+def test_faces_that_hold_a_vertex_outside_the_polytope_are_refused() -> None:
+    """A random three-contact stance with fn_max where cdd's double description itself lost
+    faces (nothing for the redundancy removal to drop): the 77 faces held a wrench 4 % of
+    the box outside the polytope, which the feasibility solve rejects.  Its faces' own
+    vertices are now enumerated and each written as a combination of the generators: the
+    stance is refused (SolverError), not answered with faces that are too loose.
+    """
+    rng = np.random.default_rng(709)
+    n, k = int(rng.integers(2, 4)), int(rng.integers(3, 5))
+    p = _random_stance(rng, n, k)
+    p = p.replace(
+        contacts=tuple(
+            dataclasses.replace(c, fn_max=float(rng.uniform(20, 200))) for c in p.contacts
+        )
+    )
+    with pytest.raises(fd.SolverError, match="outside the set"):
+        wrench_cone(p)

@@ -24,7 +24,7 @@ from ...errors import InputError, LimitExceededError, SolverError
 from ...solution import json_safe
 from ...wrench import atom_wrench_matrix, shift_wrench
 from ..problem import DistributionProblem
-from .faces import restore_dropped
+from .faces import INSIDE_RTOL, outside_generator, restore_dropped
 
 MAX_BOUNDED_CONTACTS = 3
 """Most contacts with normal-force bounds (``fn_min > 0`` or finite ``fn_max``) whose
@@ -578,6 +578,13 @@ def _from_generators(
     box = 2.0 * max(1.0, float(np.abs(points).max(initial=0.0)))  # (rays: unit rows)
     arr, ineq = restore_dropped(before, before_lin, arr, ineq, lin, box)
     _check_faces(arr, np.asarray(V, dtype=float), ineq, lin)
+    # the other side: the faces' own vertices and rays lie in the set (cdd's double
+    # description can lose a face, and then the faces hold wrenches outside it)
+    out = outside_generator(cdd, arr, lin, np.asarray(V, dtype=float))
+    if out is not None and not out <= INSIDE_RTOL:  # (None: cdd cannot enumerate them)
+        raise _CddCheckError(
+            f"its faces hold a vertex or ray outside the set by {out:.1e} of its size"
+        )
     # cdd rows [b, a]: b + a·w̃ >= 0, i.e. -a·w̃ <= b; in the problem's units w̃ = s * w
     A = -arr[ineq, 1:] * s
     b = arr[ineq, 0] * force

@@ -10,6 +10,8 @@ row is put back (docs/design.md §36).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy.optimize import linprog
 
@@ -102,3 +104,60 @@ def _redundant(
     if res.status != 0:
         return False
     return bool(row[0] + res.fun >= -DROPPED_RTOL * float(np.linalg.norm(row[1:])) * box)
+
+
+INSIDE_RTOL = 1e-8
+"""A generator of the faces' own set must be a combination of the given generators to this
+fraction of its size (vertices: of ``max(1, |v|)``), else the faces are refused."""
+
+
+def outside_generator(cdd: Any, arr: np.ndarray, lin: list[int], V: np.ndarray) -> float | None:
+    """How far the faces' own set leaves ``conv(points) + cone(rays)`` (0 if not at all).
+
+    The faces ``arr`` (cdd rows ``[b, a]``, equalities ``lin``) are enumerated into their
+    vertices and rays by cdd, and each is written as a combination of the generator rows
+    ``V`` (``[1, p]`` point, ``[0, r]`` ray) by one LP (HiGHS), after a match to a given
+    generator is tried.  Returns the largest relative residual met (``inf`` where cdd
+    cannot enumerate or an LP fails): the faces are too loose where it is large, as where
+    cdd's double description lost a face (docs/design.md §36).
+    """
+    H = cdd.matrix_from_array(arr.tolist(), rep_type=cdd.RepType.INEQUALITY)
+    H.lin_set = frozenset(lin)
+    try:
+        G = cdd.copy_generators(cdd.polyhedron_from_matrix(H))
+    except RuntimeError:  # (the bounded grasp's 338 faces: "numerical inconsistency")
+        return None
+    g = np.array(G.array, dtype=float).reshape(-1, arr.shape[1])
+    rows = [g[i] for i in range(len(g))]
+    rows += [-g[i] for i in sorted(G.lin_set)]
+    pts, rays = V[V[:, 0] != 0.0, 1:], V[V[:, 0] == 0.0, 1:]
+    upts = rays / np.maximum(np.linalg.norm(rays, axis=1), 1e-300)[:, None]
+    worst = 0.0
+    for row in rows:
+        x = row[1:] / row[0] if row[0] != 0.0 else row[1:]
+        size = max(1.0, float(np.linalg.norm(x))) if row[0] != 0.0 else float(np.linalg.norm(x))
+        if size == 0.0:
+            continue
+        near = pts - x if row[0] != 0.0 else upts - x / size  # (a given generator?)
+        tol = INSIDE_RTOL * (size if row[0] != 0.0 else 1.0)
+        if len(near) and float(np.min(np.linalg.norm(near, axis=1))) <= tol:
+            continue
+        worst = max(worst, _residual(x, row[0] != 0.0, pts, rays) / size)
+    return worst
+
+
+def _residual(x: np.ndarray, point: bool, pts: np.ndarray, rays: np.ndarray) -> float:
+    """The residual ``min |x - (P^T l + R^T m)|_1`` over ``l, m >= 0``.
+
+    With ``sum l = 1`` for a point, ``l = 0`` for a ray.
+    """
+    n = len(x)
+    P = pts if point else np.zeros((0, n))
+    A = np.hstack([P.T, rays.T, np.eye(n), -np.eye(n)])
+    c = np.r_[np.zeros(len(P) + len(rays)), np.ones(2 * n)]
+    A_eq, b_eq = A, x
+    if point:
+        A_eq = np.vstack([A, np.r_[np.ones(len(P)), np.zeros(len(rays) + 2 * n)]])
+        b_eq = np.r_[x, 1.0]
+    res = linprog(c, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs", options=_HIGHS)
+    return float(res.fun) if res.status == 0 else float("inf")
