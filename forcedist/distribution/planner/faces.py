@@ -117,9 +117,9 @@ def outside_generator(cdd: Any, arr: np.ndarray, lin: list[int], V: np.ndarray) 
     The faces ``arr`` (cdd rows ``[b, a]``, equalities ``lin``) are enumerated into their
     vertices and rays by cdd, and each is written as a combination of the generator rows
     ``V`` (``[1, p]`` point, ``[0, r]`` ray) by one LP (HiGHS), after a match to a given
-    generator is tried.  Returns the largest relative residual met (``inf`` where cdd
-    cannot enumerate or an LP fails): the faces are too loose where it is large, as where
-    cdd's double description lost a face (docs/design.md §36).
+    generator is tried.  Returns the largest relative residual met (``inf`` where an LP
+    fails), or ``None`` where cdd cannot enumerate the faces: the faces are too loose where
+    it is large, as where cdd's double description lost a face (docs/design.md §36).
     """
     H = cdd.matrix_from_array(arr.tolist(), rep_type=cdd.RepType.INEQUALITY)
     H.lin_set = frozenset(lin)
