@@ -19,7 +19,10 @@ DROPPED_RTOL = 1e-9
 """A dropped row violated by more than this fraction of ``|a| box`` inside the kept rows'
 set is not redundant: it is put back."""
 
-_HIGHS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
+_HIGHS: Any = {  # (scipy-stubs types it as its own TypedDict)
+    "primal_feasibility_tolerance": 1e-10,
+    "dual_feasibility_tolerance": 1e-10,
+}
 """HiGHS's tolerances for these LPs: its defaults (1e-7) let the minimum come out above the
 true one by about 1e-7 of the box, which would hide violations 100 times DROPPED_RTOL."""
 
@@ -160,4 +163,4 @@ def _residual(x: np.ndarray, point: bool, pts: np.ndarray, rays: np.ndarray) -> 
         A_eq = np.vstack([A, np.r_[np.ones(len(P)), np.zeros(len(rays) + 2 * n)]])
         b_eq = np.r_[x, 1.0]
     res = linprog(c, A_eq=A_eq, b_eq=b_eq, bounds=(0, None), method="highs", options=_HIGHS)
-    return float(res.fun) if res.status == 0 else float("inf")
+    return float(res.fun) if res.status == 0 and res.fun is not None else float("inf")
