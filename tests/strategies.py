@@ -28,6 +28,17 @@ from hypothesis import strategies as st
 import forcedist as fd
 
 ROOT = Path(__file__).resolve().parent.parent
+
+DEGENERATE_STANCES: dict[str, Any] = {
+    "kind": st.sampled_from(["ring", "two", "colinear", "apex"]),
+    "mu": st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
+    "load": st.sampled_from([1e-3, 1.0, 1e6]),
+    "length": st.sampled_from([1e-3, 1.0, 1e3]),
+    "seed": st.integers(0, 1000),
+}
+"""``@given(**DEGENERATE_STANCES)``: the point stances of ``test_dual_newton._stance`` (a
+ring, two contacts of rank 5, colinear contacts, an unloaded apex contact) over ``mu``
+1e-3..50, loads 1e-3..1e6 and lengths 1e-3..1e3 (through :func:`scale_problem`)."""
 PROBLEMS = ROOT / "problems"
 
 DISTRIBUTION_OBJECTIVES = (

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import strategies as strat
 from conftest import PROBLEMS, ci_examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -256,13 +257,7 @@ def _loads(p: fd.DistributionProblem, mu: float, length: float, seed: int) -> li
 
 
 @settings(max_examples=ci_examples(60, 16), deadline=None, derandomize=True)
-@given(
-    kind=st.sampled_from(["ring", "two", "colinear", "apex"]),
-    mu=st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
-    load=st.sampled_from([1e-3, 1.0, 1e6]),
-    length=st.sampled_from([1e-3, 1.0, 1e3]),
-    seed=st.integers(0, 1000),
-)
+@given(**strat.DEGENERATE_STANCES)
 def test_scaled_degenerate_batches_equal_solve(kind, mu, load, length, seed):
     """Loads 1e-3..1e6, lengths 1e-3..1e3, mu 1e-3..50, rank-deficient ``G``, an unloaded
     contact, infeasible loads: every batched answer is ``forcedist.solve``'s (status,
@@ -270,7 +265,6 @@ def test_scaled_degenerate_batches_equal_solve(kind, mu, load, length, seed):
     and no infeasible load is certified.
     """
     import reference as ref
-    import strategies as strat
 
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)
     probs = [_with_load(base, w) for w in _loads(base, mu, length, seed)]

@@ -13,9 +13,9 @@ import pickle
 
 import numpy as np
 import pytest
+import strategies as strat
 from conftest import PROBLEMS, ci_examples
 from hypothesis import given, settings
-from hypothesis import strategies as st
 from test_dual_newton import _loads, _stance, _with_load
 
 import forcedist as fd
@@ -81,13 +81,7 @@ def _agree(a: fd.Solution, b: fd.Solution) -> None:
 
 
 @settings(max_examples=ci_examples(60, 16), deadline=None, derandomize=True)
-@given(
-    kind=st.sampled_from(["ring", "two", "colinear", "apex"]),
-    mu=st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
-    load=st.sampled_from([1e-3, 1.0, 1e6]),
-    length=st.sampled_from([1e-3, 1.0, 1e3]),
-    seed=st.integers(0, 1000),
-)
+@given(**strat.DEGENERATE_STANCES)
 def test_distributor_misses_equal_the_interior_point_route(kind, mu, load, length, seed):
     """Loads 1e-3..1e6, lengths 1e-3..1e3, mu 1e-3..50, rank-deficient ``G``, an unloaded
     contact (the apex stance's ceiling), infeasible loads (the last pull of each sequence):
@@ -96,7 +90,6 @@ def test_distributor_misses_equal_the_interior_point_route(kind, mu, load, lengt
     independent check; no infeasible load is labelled optimal.
     """
     import reference as ref
-    import strategies as strat
 
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)
     on, off = fd.Distributor(base), fd.Distributor(base, fast_path=False, polish="active-set")

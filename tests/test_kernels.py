@@ -85,14 +85,7 @@ def test_the_quadruped_takes_every_compiled_route_and_agrees():
 
 
 @settings(max_examples=ci_examples(60, 16), deadline=None)
-@given(
-    kind=st.sampled_from(["ring", "two", "colinear", "apex"]),
-    mu=st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
-    load=st.sampled_from([1e-3, 1.0, 1e6]),
-    length=st.sampled_from([1e-3, 1.0, 1e3]),
-    seed=st.integers(0, 1000),
-    fast=st.booleans(),
-)
+@given(**strat.DEGENERATE_STANCES, fast=st.booleans())
 def test_compiled_and_python_distributors_agree(kind, mu, load, length, seed, fast):
     """Scales, lengths, ``mu`` and rank-deficient ``G``: the same verdicts and answers."""
     base = strat.scale_problem(_stance(kind, mu, seed), load, length)

@@ -224,13 +224,7 @@ def test_snapshot_skips_only_scalar_fields():
 
 # ----- the fused closed-form test's clear misses -------------------------------------------
 @settings(max_examples=ci_examples(60, 20), deadline=None, derandomize=True)
-@given(
-    kind=st.sampled_from(["ring", "two", "colinear", "apex"]),
-    mu=st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
-    load=st.sampled_from([1e-3, 1.0, 1e6]),
-    length=st.sampled_from([1e-3, 1.0, 1e3]),
-    seed=st.integers(0, 1000),
-)
+@given(**strat.DEGENERATE_STANCES)
 def test_a_clear_miss_is_refused_by_the_general_test_too(kind, mu, load, length, seed):
     """Scales 1e-3..1e6, lengths 1e-3..1e3, mu 1e-3..50, rank-deficient ``G``: whenever
     the fused test refuses outright, ``x`` is bit for bit the general test's and the

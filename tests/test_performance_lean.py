@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import strategies as strat
 from conftest import PROBLEMS, ci_examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -88,13 +89,7 @@ def _compare(p: fd.DistributionProblem, loads: list[np.ndarray]) -> tuple[set[st
 
 
 @settings(max_examples=ci_examples(60, 12), deadline=None, derandomize=True)
-@given(
-    kind=st.sampled_from(["ring", "two", "colinear", "apex"]),
-    mu=st.sampled_from([1e-3, 0.05, 0.6, 5.0, 50.0]),
-    load=st.sampled_from([1e-3, 1.0, 1e6]),
-    length=st.sampled_from([1e-3, 1.0, 1e3]),
-    seed=st.integers(0, 1000),
-)
+@given(**strat.DEGENERATE_STANCES)
 def test_the_float_route_equals_the_batched_method(kind, mu, load, length, seed):
     """Loads 1e-3..1e6, lengths 1e-3..1e3, mu 1e-3..50, rank-deficient and apex stances:
     where both certify, the same ``x`` (1e-9 of its size) and ``Gᵀλ``.
@@ -384,8 +379,6 @@ def test_the_fresh_one_shot_polish_equals_the_active_set_route(n, mu, load, leng
     and forces (to that route's own error), its settings reported, at loads 1e-3..1e6,
     lengths 1e-3..1e3 and mu 1e-3..50.
     """
-    import strategies as strat
-
     base = strat.scale_problem(_ring(n, mu, seed), load, length)
     for w in _loads(base, mu, length, seed)[:4]:
         got, want = both_polishes(base, w)
