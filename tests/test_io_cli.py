@@ -106,9 +106,15 @@ def test_cli_json_keys_and_exit_code(name):
 
 
 SHIPPED = sorted(path.name for path in PROBLEMS.glob("*.toml"))
+SLOW_TEXT = frozenset({"damper_bladed_disk.toml", "damper_wedge.toml", "thread_m12_sweep.toml"})
+"""Files whose solve takes 7-12 s (about 26 s of CI's run): slow-marked here, their families'
+text output being covered by the other damper and thread files."""
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TEXT else n for n in SHIPPED],
+)
 def test_cli_text_mode_on_every_shipped_problem(name):
     """``forcedist solve FILE`` (text, no ``--json``) on every shipped file of every kind:
     the headline first, then a blank line and the status line; the exit code is the one
