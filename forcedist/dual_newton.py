@@ -790,10 +790,9 @@ def _compiled_one(
     which takes a least-squares step there, then runs from ``lam0``.
     """
     kernel = newton_one()
-    W = np.asarray(w, dtype=float)
-    lam = np.array(lam0, dtype=float)
+    W, start = np.asarray(w, dtype=float), np.asarray(lam0, dtype=float)  # (the kernel copies)
     code, x, lam, g, it, gap = kernel(
-        one.Gva, one.Ga, one.Q, one.atom_array, W, lam, one.params(dn)
+        one.Gva, one.Ga, one.Q, one.atom_array, W, start, one.params(dn)
     )
     if code == SINGULAR:
         return False, None

@@ -682,6 +682,15 @@ class QuickGate:
             return None
         return tol
 
+    def residual_constants(self) -> tuple[float, float, float, float, float]:
+        """The constants of :meth:`residual_tolerance`: ``(length, implied, g, gf, gm)``.
+
+        For a compiled copy of that test (:mod:`forcedist.kernels`, docs/design.md §30.8):
+        ``length`` [m], ``implied`` [N], the rounding factor ``g`` and the norms of ``G``'s
+        force and moment rows.
+        """
+        return self.length, self.implied, self._g, self._gf, self._gm
+
     def cone_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Rows ``(μ e_fn, e_t1, e_t2)`` per atom, each ``(atoms, nx)``, or ``None``.
 

@@ -545,7 +545,6 @@ class ClosedFormKernel:
 
     def _constants(self, f: _Fused) -> np.ndarray:
         """The ``prm`` of :func:`forcedist.kernels._closed_form.fused_test` for ``f``."""
-        g = self.gate
         return np.array(
             [
                 f.m,
@@ -556,11 +555,7 @@ class ClosedFormKernel:
                 f.clear,
                 RESIDUAL_RTOL,
                 self.top,
-                g.length,
-                g.implied,
-                g._g,
-                g._gf,
-                g._gm,
+                *self.gate.residual_constants(),
                 GATE_RTOL,
                 QUICK_SLACK,
             ]
@@ -642,12 +637,12 @@ class ClosedFormKernel:
     def _solve(self, layout: Layout, start: float, x0: np.ndarray | None = None) -> Solution | None:
         """:meth:`solve` without the one-product form.
 
-        ``x0``: the least-norm point as the compiled test computed it (``x_ref`` is zero
-        there), tested as it is; by default ``-K w``.
+        ``x0``: the least-norm point as the compiled test computed it (only on the fused
+        form, whose ``x_ref`` is zero), tested as it is; by default ``-K w``.
         """
         w = layout.w
         r = w if self.g_ref is None else self.g_ref + w
-        d = -(self.K @ r) if x0 is None or self.x_ref is not None else x0
+        d = -(self.K @ r) if x0 is None else x0
         x = d if self.x_ref is None else self.x_ref + d
         dd = float(d @ d)
         if self.stacked is not None:

@@ -13,6 +13,7 @@ import).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import os
 from typing import Any
@@ -48,11 +49,10 @@ def enabled() -> bool:
     """
     if os.environ.get(ENV, "1").strip().lower() in OFF or not available("numba"):
         return False
-    if not _IMPORTS:
-        _IMPORTS.append(_numba_imports())
-    return _IMPORTS[0]
+    return _numba_imports()
 
 
+@functools.cache
 def _numba_imports() -> bool:
     """Whether ``import numba`` succeeds (an unsupported NumPy: numba raises ImportError)."""
     try:
@@ -60,9 +60,6 @@ def _numba_imports() -> bool:
     except ImportError:  # e.g. "Numba needs NumPy 2.2 or less": the Python kernels, then
         return False
     return True
-
-
-_IMPORTS: list[bool] = []
 
 
 def closed_form_test() -> Any:
